@@ -15,6 +15,27 @@ import numba
 
 
 @numba.njit(cache=True)
+def update_and_command_trial(t, measured, prior, gain0, gain1, matrix, bias, offset_k, post, u,  # noqa: PLR0917 (compiled: positional)
+                             a_task, u_perp):
+    """`update_and_command` of trial t alone (the arrays as there; allocates nothing)."""
+    n = measured.shape[1]
+    for i in range(n):
+        innovation = measured[t, i] - prior[0, t, i]
+        post[0, t, i] = prior[0, t, i] + gain0 * innovation
+        post[1, t, i] = prior[1, t, i] + gain1 * innovation
+    task = offset_k
+    for j in range(n):
+        task += matrix[0, j, n] * post[0, t, j] + matrix[1, j, n] * post[1, t, j]
+    a_task[t] = task
+    for i in range(n):
+        inter = bias[t, i]
+        for j in range(n):
+            inter += matrix[0, j, i] * post[0, t, j] + matrix[1, j, i] * post[1, t, j]
+        u_perp[t, i] = inter
+        u[t, i] = task + inter
+
+
+@numba.njit(cache=True)
 def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, post, u,  # noqa: PLR0917 (compiled: positional)
                        a_task, u_perp):
     """Kalman update, then the commands, for every trial and agent.
@@ -37,22 +58,19 @@ def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, po
       a_task: (ntrial,) out: task-level commands, N/s^2.
       u_perp: (ntrial, N) out: inter-agent commands, N/s^2.
     """
-    ntrial, n = measured.shape
-    for t in range(ntrial):
-        for i in range(n):
-            innovation = measured[t, i] - prior[0, t, i]
-            post[0, t, i] = prior[0, t, i] + gain0 * innovation
-            post[1, t, i] = prior[1, t, i] + gain1 * innovation
-        task = offset_k
-        for j in range(n):
-            task += matrix[0, j, n] * post[0, t, j] + matrix[1, j, n] * post[1, t, j]
-        a_task[t] = task
-        for i in range(n):
-            inter = bias[t, i]
-            for j in range(n):
-                inter += matrix[0, j, i] * post[0, t, j] + matrix[1, j, i] * post[1, t, j]
-            u_perp[t, i] = inter
-            u[t, i] = task + inter
+    for t in range(measured.shape[0]):
+        update_and_command_trial(t, measured, prior, gain0, gain1, matrix, bias, offset_k, post,
+                                 u, a_task, u_perp)
+
+
+@numba.njit(cache=True)
+def propagate_trial(t, z_in, u, dt_s, z_out):
+    """`propagate` of trial t alone (the arrays as there; allocates nothing)."""
+    half_dt2 = 0.5 * dt_s * dt_s
+    for i in range(u.shape[1]):
+        force, rate = z_in[0, t, i], z_in[1, t, i]
+        z_out[0, t, i] = force + dt_s * rate + half_dt2 * u[t, i]
+        z_out[1, t, i] = rate + dt_s * u[t, i]
 
 
 @numba.njit(cache=True)
@@ -65,13 +83,8 @@ def propagate(z_in, u, dt_s, z_out):
       dt_s: step, s.
       z_out: (2, ntrial, N) out (may be z_in).
     """
-    half_dt2 = 0.5 * dt_s * dt_s
-    ntrial, n = u.shape
-    for t in range(ntrial):
-        for i in range(n):
-            force, rate = z_in[0, t, i], z_in[1, t, i]
-            z_out[0, t, i] = force + dt_s * rate + half_dt2 * u[t, i]
-            z_out[1, t, i] = rate + dt_s * u[t, i]
+    for t in range(u.shape[0]):
+        propagate_trial(t, z_in, u, dt_s, z_out)
 
 
 @numba.njit(cache=True)

@@ -65,23 +65,50 @@ class Noise:
           v (stop - start, ntrial, N): measurement noise, N. Time-major views of
           a buffer that the next call overwrites.
         """
+        packed = self.packed_block(start, stop)
+        return packed[:, :2], packed[:, 2]
+
+    def packed_block(self, start: int, stop: int) -> np.ndarray:
+        """`block` as one C-contiguous (stop - start, 3, ntrial, N) array: [w_force, w_rate, v].
+
+        The next call overwrites it.
+        """
+        m, nt, na = stop - start, self.ntrial, self.nagent
+        unit = self.unit_block(start, stop)
+        if self._generators is None:
+            return np.zeros((m, 3, nt, na))
+        if self._time_major is None or self._time_major.shape[0] < m:
+            self._time_major = np.empty((m, 3, nt, na))
+        out = self._time_major[:m]
+        np.copyto(out, unit.transpose(1, 2, 0, 3))  # one strided pass, then contiguous work
+        c00, c10, c11, sd = self.scale
+        out[:, 1] *= c11
+        out[:, 1] += c10 * out[:, 0]  # w_rate = c11 n1 + c10 n0
+        out[:, 0] *= c00  # w_force = c00 n0
+        out[:, 2] *= sd
+        return out
+
+    @property
+    def scale(self) -> tuple[float, float, float, float]:
+        """(c00, c10, c11, sd): w_force = c00 n0, w_rate = c11 n1 + c10 n0, v = sd n2."""
+        c = self._chol
+        return float(c[0, 0]), float(c[1, 0]), float(c[1, 1]), self._sd
+
+    def unit_block(self, start: int, stop: int) -> np.ndarray:
+        """The unit normals of steps start..stop-1, trial-major: C-contiguous (ntrial, m, 3, N).
+
+        Noise-free runs get zeros. The next call overwrites it; `scale` turns
+        them into the noise exactly as `block` does.
+        """
         if start != self._next:
             raise ValueError(f"noise blocks must be consecutive: expected start {self._next}, "
                              f"got {start}")
         self._next = stop
         m, nt, na = stop - start, self.ntrial, self.nagent
-        if self._generators is None:
-            return np.zeros((m, 2, nt, na)), np.zeros((m, nt, na))
-        if self._unit is None or self._unit.shape[1] < m:
-            self._unit = np.empty((nt, m, 3, na))  # each trial's draws, contiguous
-            self._time_major = np.empty((m, 3, nt, na))
-        unit, out = self._unit[:, :m], self._time_major[:m]
-        for row, gen in enumerate(self._generators):
-            gen.standard_normal(out=unit[row])
-        np.copyto(out, unit.transpose(1, 2, 0, 3))  # one strided pass, then contiguous work
-        c = self._chol
-        out[:, 1] *= c[1, 1]
-        out[:, 1] += c[1, 0] * out[:, 0]  # w_rate = c10 n0 + c11 n1
-        out[:, 0] *= c[0, 0]  # w_force = c00 n0
-        out[:, 2] *= self._sd
-        return out[:, :2], out[:, 2]
+        if self._unit is None or self._unit.shape[1] != m:
+            self._unit = np.zeros((nt, m, 3, na))  # each trial's draws, contiguous
+        unit = self._unit
+        if self._generators is not None:
+            for row, gen in enumerate(self._generators):
+                gen.standard_normal(out=unit[row])
+        return unit

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import mujoco
+import mujoco.batch
 import numpy as np
 import pytest
 from conftest import make_config
 
+from controllers.law import Record
 from ipms_mj import config as config_mod
-from ipms_mj import presets, runner
+from ipms_mj import laws, presets, runner
 from ipms_mj.laws import process_cov
 from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
+from ipms_mj.streams import Noise
 from ipms_mj.trials import AGENT_SIGNALS
 
 LIGHT_FINGER_KG = 0.002
@@ -149,27 +153,59 @@ def test_lost_contact_fails_that_trial_and_keeps_the_others():
         np.testing.assert_array_equal(alone.force[0], trials.force[row])
 
 
-def test_mujoco_warning_counters_fail_their_trial_only():
-    dt = 0.001
-    failures = apparatus._Failures(ntrial=3, max_lost_steps=10, dt_s=dt)
-    warning = np.zeros((3, 7, 2), dtype=np.int32)
-    times = np.arange(4)[:, None] * dt * np.ones(3)
-    failures.warnings(0, times, warning)
-    warning[1, 3, 1] = 1  # simulation 1 warned, and MuJoCo restarted its clock at sample 6
-    times = np.arange(4, 8)[:, None] * dt * np.ones(3)
-    times[2:, 1] = [0.0, dt]
-    failures.warnings(4, times, warning)
-    failures.warnings(8, np.arange(8, 12)[:, None] * dt * np.ones(3), warning)  # no new count
-    assert failures.step.tolist() == [-1, 6, -1]
-    assert failures.messages[1].startswith("MuJoCo warning") and "step 6" in failures.messages[1]
+class _KickedNoise(Noise):
+    """The runner's noise, with one unit normal of one trial replaced by `value`."""
+
+    def __init__(self, noise: Noise, row: int, step: int, value: float):
+        self.__dict__.update(noise.__dict__)
+        self._kick = row, step, value
+
+    def unit_block(self, start, stop):
+        unit = super().unit_block(start, stop)
+        row, step, value = self._kick
+        if start <= step < stop:
+            unit[row, step - start, 0, 1] = value  # finger 1's force command
+        return unit
 
 
-def test_contact_loss_is_found_at_its_sample_across_blocks():
-    failures = apparatus._Failures(ntrial=2, max_lost_steps=5, dt_s=0.001)
-    contact = np.ones((8, 2, 4))
-    contact[4:, 0, 2] = 0.0  # trial 0's b_index leaves its pad at sample 4
-    failures.contact(0, contact)
-    failures.contact(8, np.where(np.arange(2)[None, :, None] == 0, 0.0, 1.0) * np.ones((8, 2, 4)))
-    # samples 4..9 without contact: more than 5 at sample 9
-    assert failures.step.tolist() == [9, -1]
-    assert "b_index lost contact" in failures.messages[0]
+def _simulate(cfg, noise_of=lambda noise: noise, progress=None):
+    """apparatus.simulate of 3 trials as the runner calls it, with the noise of noise_of(noise)."""
+    model = apparatus.build(cfg.apparatus)
+    law = laws.law_params(cfg)
+    shares, noise = runner.trial_inputs(cfg, 0, [0, 1, 2])
+    nstep = cfg.trial.nstep
+    return apparatus.simulate(
+        law, cfg, model, shares, noise_of(noise), measured_out=np.empty((nstep, 3, 4)),
+        rec=Record.empty(nstep, 3, 4), app=apparatus.ApparatusRecord.empty(nstep, 3, model.nq),
+        progress=progress)
+
+
+def test_unstable_physics_fails_its_trial_only(monkeypatch):
+    # After the first block of samples, simulation 1's velocities are made huge:
+    # MuJoCo warns (BADQVEL) and resets it at its next step, from sample
+    # BLOCK_STEPS on; the callback leaves it alone and the other trials run on.
+    batches, blocks = [], []
+
+    class Spy(mujoco.batch.Batch):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            batches.append(self)
+
+    def progress(_):
+        blocks.append(1)
+        if len(blocks) == 1:
+            batches[0].bind("qvel")[1] = 1e12
+
+    monkeypatch.setattr(mujoco.batch, "Batch", Spy)
+    step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
+    assert step.tolist() == [-1, apparatus.BLOCK_STEPS, -1]
+    assert messages[0] == messages[2] == ""
+    assert messages[1].startswith("MuJoCo warning mjWARN_BADQVEL (unstable physics) at step 128 ")
+
+
+def test_nan_in_the_loop_fails_its_trial_at_that_sample():
+    cfg = make_config("trial.duration_s=0.5")
+    step, messages = _simulate(cfg, lambda noise: _KickedNoise(noise, 2, 200, np.nan))
+    # the NaN enters trial 2's force command at sample 200, which fails there
+    assert step.tolist() == [-1, -1, 200]
+    assert messages[2].startswith("state became NaN or inf at step 200 ")

@@ -111,9 +111,11 @@ def test_base_compiles():
 @pytest.mark.parametrize("name", VARIANTS)
 def test_variant_compiles_with_the_base_layout(name):
     """Every variant gives MjData the same layout, so one Batch can hold any mix of them."""
-    base = mjcf.load_spec().compile()
+    base = mjcf.build_model(ApparatusParams())
     model = mjcf.build_model(VARIANTS[name])
-    for size in ("nq", "nv", "nu", "na", "nsensordata", "neq", "npair", "nbody", "ngeom"):
+    assert model.nuserdata == mjcf.USERDATA_SLOTS
+    for size in ("nq", "nv", "nu", "na", "nsensordata", "neq", "npair", "nbody", "ngeom",
+                 "nuserdata"):
         assert getattr(model, size) == getattr(base, size), size
     full = mujoco.mjtState.mjSTATE_INTEGRATION
     assert mujoco.mj_stateSize(model, full) == mujoco.mj_stateSize(base, full)

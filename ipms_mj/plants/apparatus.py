@@ -39,11 +39,10 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from controllers import kernels
 from controllers.law import LawParams, Record, TeamController
 from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.plants import mjcf
+from ipms_mj.plants import callback, mjcf, mjlayout
 from ipms_mj.streams import Noise
 
 BLOCK_STEPS = 128
@@ -132,6 +131,9 @@ def simulate(
 ) -> tuple[np.ndarray, list[str]]:
     """Run a batch of trials of the closed loop on the apparatus.
 
+    The controller runs inside the physics (`ipms_mj.plants.callback`); each
+    `Batch.step` call advances a block of `BLOCK_STEPS` control periods.
+
     Args:
       law: the controllers' parameters.
       config: the configuration (its apparatus section built `model`).
@@ -148,110 +150,138 @@ def simulate(
       (ntrial,) first failed step of each trial or -1, and a message per
       trial ("" where it did not fail).
     """
-    ntrial, dt, nsub = shares.shape[0], law.dt_s, substeps(config)
+    mjlayout.check(model)
+    ntrial, nstep, nsub = shares.shape[0], law.nstep, substeps(config)
     ids = mjcf.ApparatusIds.from_model(model)
     batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
     ctrl_in, sensors, qpos = batch.bind("ctrl"), batch.bind("sensordata"), batch.bind("qpos")
-    sim_time = batch.bind("time")
+    userdata = batch.bind("userdata")
     batch.reset(keyframe=model.key("home").id)
     preload = config.apparatus.preload_n
     qpos[:, ids.finger_qpos_adr] += preload / config.apparatus.contact_stiffness_n_per_m
     ctrl_in[:, ids.actuator_id] = preload
     batch.forward()
     tare = sensors[:, ids.pad_force_adr].copy()
-    law_ctrl = TeamController(law, shares)
-    command = np.zeros((2, ntrial, len(FINGER_NAMES)))
-    failure = _Failures(ntrial, int(np.ceil(config.apparatus.max_contact_loss_s / dt)), dt)
-    times = np.empty((BLOCK_STEPS, ntrial))  # each simulation's clock at each sample, s
-    act = ids.actuator_id
-    stage = (mujoco.mjtStage.mjSTAGE_ACC if config.apparatus.current_sensors
-             else mujoco.mjtStage.mjSTAGE_NONE)
-    with np.errstate(over="ignore", invalid="ignore"):
-        for start in range(0, law.nstep, BLOCK_STEPS):
-            stop = min(start + BLOCK_STEPS, law.nstep)
-            w, v = noise.block(start, stop)
-            for k in range(start, stop):
-                times[k - start] = sim_time
-                contact = app.contact_force[k]
-                np.take(sensors, ids.pad_force_adr, axis=1, out=contact)
-                app.beam_angle[k] = sensors[:, ids.beam_angle_adr]
-                app.qpos[k] = qpos
-                app.command[k] = command
-                np.subtract(contact, tare, out=measured_out[k])
-                measured_out[k] += v[k - start]
-                law_ctrl.step(k, measured_out[k], rec)
-                law_ctrl.predict(k, rec)
-                kernels.propagate(command, rec.u[k], dt, command)
-                command += w[k - start]
-                if k + 1 < law.nstep:
-                    ctrl_in[:, act] = command[0] + preload
-                    batch.step(nstep=nsub, stage=stage)
-            failure.warnings(start, times[: stop - start], batch.warning)
-            failure.contact(start, app.contact_force[start:stop])
-            failure.finite(start, stop, app.contact_force, measured_out)
+    team = TeamController(law, shares)
+    outputs = {callback.MEASURED: measured_out, callback.ESTIMATE: rec.estimate, callback.U: rec.u,
+               callback.A_TASK: rec.a_task, callback.U_PERP: rec.u_perp,
+               callback.CONTACT: app.contact_force, callback.COMMAND_REC: app.command,
+               callback.BEAM: app.beam_angle, callback.QPOS_REC: app.qpos}
+    work = {slot: arr if arr.flags.c_contiguous else np.empty(arr.shape)
+            for slot, arr in outputs.items()}
+    ctx = _context(law, config, model, ids, team, tare, sensors, noise, work)
+    userdata[:, 0], userdata[:, 1], userdata[:, 2] = callback.TAG, ctx.address, np.arange(ntrial)
+    warned = _Warnings(ntrial)
+    with callback.installed():
+        for start in range(0, nstep, BLOCK_STEPS):
+            stop = min(start + BLOCK_STEPS, nstep)
+            ctx.point(callback.UNIT_NOISE, noise.unit_block(start, stop))
+            ctx.set(callback.BLOCK_START, start)
+            ctx.set(callback.BLOCK_LEN, stop - start)
+            ctx.set(callback.FIRST_K, start)
+            periods = stop - start - (stop == nstep)  # the last sample needs no physics after it
+            if periods:
+                batch.step(nstep=nsub * periods)
+            if stop == nstep:
+                ctx.set(callback.FIRST_K, nstep - 1)
+                batch.forward()  # runs the callback at the last sample
+            warned.check(start, stop, ctx.array(callback.NEXT_K), batch.warning)
             if progress is not None:
                 progress(stop - start)
-    return failure.step, failure.messages
+    for slot, arr in outputs.items():
+        if work[slot] is not arr:
+            arr[...] = work[slot]
+    return _failures(ctx, warned, law.dt_s)
 
 
-class _Failures:
-    """First failure step and cause of each trial, checked once per block of samples."""
+def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.ApparatusIds,  # noqa: PLR0913, PLR0917
+             team: TeamController, tare: np.ndarray, sensors: np.ndarray, noise: Noise,
+             outputs: dict[int, np.ndarray]) -> callback.Context:
+    """The callback's context of a batch: sizes, the law, its state and where samples go."""
+    cb = callback
+    ctx = cb.Context()
+    ntrial, n = tare.shape
+    sizes = {cb.NSTEP: law.nstep, cb.NTRIAL: ntrial, cb.NAGENT: n, cb.NQ: model.nq,
+             cb.NU: model.nu, cb.NSENSORDATA: model.nsensordata, cb.NSUB: substeps(config),
+             cb.CURRENT_SENSORS: int(config.apparatus.current_sensors),
+             cb.BEAM_ADR: ids.beam_angle_adr,
+             cb.MAX_LOST: int(np.ceil(config.apparatus.max_contact_loss_s / law.dt_s))}
+    for slot, value in sizes.items():
+        ctx.set(slot, int(value))
+    params = np.zeros(cb.NPARAMS)
+    params[[cb.DT, cb.TIMESTEP, cb.PRELOAD, cb.CONTACT_EPS]] = (
+        law.dt_s, model.opt.timestep, config.apparatus.preload_n, CONTACT_EPS_N)
+    params[[cb.C00, cb.C10, cb.C11, cb.SD]] = noise.scale
+    if sensors.shape != (ntrial, model.nsensordata) or not sensors.flags.c_contiguous:
+        raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, nsensordata) "
+                           f"array (shape {sensors.shape}, strides {sensors.strides})")
+    arrays = {cb.PARAMS: params, cb.GAINS: law.gains, cb.OFFSET: law.task.offset,
+              cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare, cb.PRIOR: team.prior,
+              cb.COMMAND: np.zeros((2, ntrial, n)), cb.SENSORS: sensors,
+              cb.PAD_ADR: ids.pad_force_adr, cb.ACT_ID: ids.actuator_id,
+              cb.NEXT_K: np.zeros(ntrial, dtype=np.int64),
+              cb.LAST_CONTACT: np.full((ntrial, n), -1, dtype=np.int64),
+              cb.FAIL_STEP: np.full(ntrial, -1, dtype=np.int64),
+              cb.FAIL_CAUSE: np.zeros(ntrial, dtype=np.int64),
+              cb.ACCELERATION_STAGE: cb.acceleration_stage()}
+    for slot, arr in arrays.items():
+        ctx.point(slot, np.ascontiguousarray(arr, dtype=np.int64 if arr.dtype.kind in "iu"
+                                             else np.float64))
+    for slot, arr in outputs.items():
+        ctx.point(slot, arr)  # written in place: must be C-contiguous float64 already
+    return ctx
 
-    def __init__(self, ntrial: int, max_lost_steps: int, dt_s: float):
+
+class _Warnings:
+    """The first sample at which each trial's MuJoCo warning counters rose, and their kinds.
+
+    MuJoCo resets a simulation whose state turns NaN, inf or huge (raising a
+    warning counter) and goes on; the reset clears its userdata, so the
+    callback leaves it alone from then on and its later samples are never
+    written: it failed at the first sample the callback missed. A warning
+    without a reset (a bad control, zeroed) is dated to the first sample of the
+    block of `BLOCK_STEPS` in which it rose: its samples cannot be trusted.
+    """
+
+    def __init__(self, ntrial: int):
         self.step = np.full(ntrial, -1)
-        self.messages = [""] * ntrial
-        self._last_contact = np.full((ntrial, len(FINGER_NAMES)), -1)  # sample index
-        self._max_lost, self._dt = max_lost_steps, dt_s
-        self._warned = np.zeros(ntrial, dtype=np.int64)
+        self.kinds = [""] * ntrial
+        self._counts = np.zeros(ntrial, dtype=np.int64)
 
-    def _fail(self, row: int, k: int, cause: str) -> None:
-        if self.step[row] < 0:
-            self.step[row] = k
-            self.messages[row] = f"{cause} at step {k} (t = {k * self._dt:.6g} s)"
-
-    def contact(self, start: int, contact: np.ndarray) -> None:
-        """Fail a trial at the first sample at which a pad has read no force for too long.
-
-        Args:
-          start: index of the block's first sample.
-          contact: (B, ntrial, 4) the block's pad forces, N.
-        """
-        k = np.arange(start, start + len(contact))[:, None, None]
-        last = np.maximum.accumulate(np.where(contact > CONTACT_EPS_N, k, -1), axis=0)
-        np.maximum(last, self._last_contact, out=last)
-        too_long = (k - last) > self._max_lost  # samples since the last contact
-        self._last_contact = last[-1]
-        for row in np.flatnonzero(too_long.any(axis=(0, 2))):
-            steps = np.where(too_long[:, row].any(axis=0), np.argmax(too_long[:, row], axis=0),
-                             len(contact))
-            finger = int(np.argmin(steps))
-            self._fail(int(row), start + int(steps[finger]),
-                       f"{FINGER_NAMES[finger]} lost contact with its pad for more than "
-                       f"{self._max_lost * self._dt:g} s")
-
-    def warnings(self, start: int, times: np.ndarray, warning: np.ndarray) -> None:
-        """Fail trials whose MuJoCo warning counters rose, at the sample their clock restarted.
-
-        MuJoCo resets a simulation whose state turns NaN, inf or huge and goes on,
-        so its clock falls behind the others'.
-
-        Args:
-          start: index of the block's first sample.
-          times: (B, ntrial) each simulation's time at each sample of the block, s.
-          warning: (ntrial, mjNWARNING, 2) the batch's warning records.
-        """
+    def check(self, start: int, stop: int, next_k: np.ndarray, warning: np.ndarray) -> None:
+        """After the block of samples start..stop-1: date the trials whose counters rose."""
         counts = warning[:, :, 1].sum(axis=1)
-        expected = (start + np.arange(len(times)))[:, None] * self._dt
-        for row in np.flatnonzero(counts > self._warned):
-            behind = np.abs(times[:, row] - expected[:, 0]) > 0.5 * self._dt
-            k = start + (int(np.argmax(behind)) if behind.any() else len(times) - 1)
-            kinds = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warning[row, :, 1])]
-            self._fail(int(row), k, f"MuJoCo warning {', '.join(kinds)} (unstable physics)")
-        self._warned = counts
+        for row in np.flatnonzero((counts > self._counts) & (self.step < 0)):
+            self.step[row] = next_k[row] if next_k[row] < stop else start
+            self.kinds[row] = ", ".join(
+                mujoco.mjtWarning(i).name for i in np.flatnonzero(warning[row, :, 1]))
+        self._counts = counts
 
-    def finite(self, start: int, stop: int, *arrays: np.ndarray) -> None:
-        """Fail trials with a non-finite sample in steps start..stop-1."""
-        for arr in arrays:
-            bad = ~np.isfinite(arr[start:stop]).all(axis=2)
-            for row in np.flatnonzero(bad.any(axis=0)):
-                self._fail(int(row), start + int(np.argmax(bad[:, row])), "state became NaN or inf")
+
+def _failures(ctx: callback.Context, warned: _Warnings,
+              dt_s: float) -> tuple[np.ndarray, list[str]]:
+    """Each trial's first failed step (or -1) and its message.
+
+    The callback fails a trial at a sample with NaN or inf in its loop, or
+    whose pad has read no force for too long; MuJoCo's warnings date theirs
+    (`_Warnings`); the earlier counts.
+    """
+    step = ctx.array(callback.FAIL_STEP).copy()
+    cause = ctx.array(callback.FAIL_CAUSE)
+    max_lost_s = ctx.slots[callback.MAX_LOST] * dt_s
+    messages = []
+    for row in range(len(step)):
+        if warned.step[row] >= 0 and (step[row] < 0 or warned.step[row] <= step[row]):
+            step[row] = warned.step[row]
+            text = f"MuJoCo warning {warned.kinds[row]} (unstable physics)"
+        elif step[row] < 0:
+            messages.append("")
+            continue
+        elif cause[row] == callback.NONFINITE:
+            text = "state became NaN or inf"
+        else:
+            text = (f"{FINGER_NAMES[cause[row]]} lost contact with its pad for more than "
+                    f"{max_lost_s:g} s")
+        k = int(step[row])
+        messages.append(f"{text} at step {k} (t = {k * dt_s:.6g} s)")
+    return step, messages

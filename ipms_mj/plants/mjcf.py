@@ -46,6 +46,11 @@ finger's own mass; the residual "inertance" is d / (1 - d) of the contact-space
 inertia, 0.1 % here (derivation in models/README.md, "Contact model").
 """
 
+USERDATA_SLOTS = 3
+"""mjData.userdata entries of every variant, for the closed loop's bookkeeping
+(`ipms_mj.plants.callback`)."""
+
+
 def load_spec() -> mujoco.MjSpec:
     """Load the base apparatus (models/scene.xml: the seesaw, a floor and a light).
 
@@ -69,6 +74,7 @@ def build_spec(params: ApparatusParams, *, base: mujoco.MjSpec | None = None) ->
     spec = load_spec() if base is None else base.copy()
     dt = params.timestep_s
     spec.option.timestep = dt
+    spec.nuserdata = USERDATA_SLOTS
     spec.option.gravity = [0.0, 0.0, -GRAVITY_M_PER_S2 if params.gravity else 0.0]
     # The lock and the range stops are hard constraints (impedance 0.99) with the
     # shortest time constant MuJoCo allows, 2 dt: the stiffest stable choice.
