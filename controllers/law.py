@@ -99,8 +99,18 @@ class Record:
     u_perp: np.ndarray
 
     @classmethod
-    def empty(cls, nstep: int, ntrial: int, nagent: int) -> Record:
-        """Uninitialised arrays for nstep steps."""
+    def empty(cls, nstep: int, ntrial: int, nagent: int, *, trial_major: bool = False) -> Record:
+        """Uninitialised arrays for nstep steps.
+
+        With `trial_major`, each trial's samples are contiguous in memory (for a
+        plant that runs trial by trial); the arrays keep their time-major shapes.
+        """
+        if trial_major:
+            by_agent = (1, 0, 2)
+            return cls(np.empty((ntrial, nstep, 2, nagent)).transpose(1, 2, 0, 3),
+                       np.empty((ntrial, nstep, nagent)).transpose(by_agent),
+                       np.empty((ntrial, nstep)).T,
+                       np.empty((ntrial, nstep, nagent)).transpose(by_agent))
         return cls(np.empty((nstep, 2, ntrial, nagent)), np.empty((nstep, ntrial, nagent)),
                    np.empty((nstep, ntrial)), np.empty((nstep, ntrial, nagent)))
 

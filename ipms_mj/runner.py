@@ -80,8 +80,10 @@ def run(
     law = law_params(config)
     nstep, n = config.trial.nstep, config.nagent
     ids = np.arange(first_trial, first_trial + ntrial)
-    measured = np.empty((nstep, ntrial, n))
-    rec = Record.empty(nstep, ntrial, n)
+    by_trial = model is not None  # the apparatus runs trial by trial: its records are trial-major
+    measured = np.empty((ntrial, nstep, n)).transpose(1, 0, 2) if by_trial else np.empty(
+        (nstep, ntrial, n))
+    rec = Record.empty(nstep, ntrial, n, trial_major=by_trial)
     plant_rec = (np.empty((nstep, 2, ntrial, n)) if model is None
                  else apparatus.ApparatusRecord.empty(nstep, ntrial, model.nq))
     shares = np.empty((ntrial, n))

@@ -28,14 +28,12 @@ the allocator reuses it afterwards). JSON keys are stable:
   closed-loop apparatus batch (`runner.run(..., plant=APPARATUS)`: controller,
   noise and recording included), 182 trials x 3 s.
 - apparatus_open_steps_per_s: the same model, trials and call pattern
-  (`Batch.step(nstep=substeps)` per control period, ctrl written between
-  calls) with constant controls (target plus preload).
+  (one `Batch.step` per block of `apparatus.BLOCK_STEPS` control periods)
+  with constant controls (target plus preload) and no control callback.
 - apparatus_closed_over_open: their ratio (target >= 0.8), at --threads: the
   median over paired runs (open, then closed), with _min and _max beside it,
   because this shared virtual machine's speed drifts by +-20 % between runs.
-- apparatus_closed_over_open_1thread: the same ratio on one thread, which
-  separates the Python work between calls (serial: it does not shrink with
-  threads) from the batch's threads waking for every call.
+- apparatus_closed_over_open_1thread: the same ratio on one thread.
 - apparatus_batch_s: one closed-loop apparatus batch of the full size
   (182 trials x 23 s), s, for the absolute figure.
 - reproduce_ideal_s, reproduce_apparatus_s: ``ipms-mj reproduce`` at the
@@ -167,13 +165,11 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
 
     def open_loop():
         batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
-        ctrl = batch.bind("ctrl")
         batch.bind("sensordata")
         batch.reset(keyframe=model.key("home").id)
-        constant = short.task.target_force_n + short.apparatus.preload_n
-        for _ in range(nstep - 1):
-            ctrl[:] = constant
-            batch.step(nstep=nsub)
+        batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
+        for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
+            batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
     def closed_loop():
         runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)

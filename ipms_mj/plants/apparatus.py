@@ -105,10 +105,11 @@ class ApparatusRecord:
 
     @classmethod
     def empty(cls, nstep: int, ntrial: int, nq: int) -> ApparatusRecord:
-        """Uninitialised arrays."""
+        """Uninitialised arrays, stored trial-major (`trial_major`) in these time-major shapes."""
         n = len(FINGER_NAMES)
-        return cls(np.empty((nstep, ntrial, n)), np.empty((nstep, 2, ntrial, n)),
-                   np.empty((nstep, ntrial)), np.empty((nstep, ntrial, nq)))
+        return cls(np.empty((ntrial, nstep, n)).transpose(1, 0, 2),
+                   np.empty((ntrial, nstep, 2, n)).transpose(1, 2, 0, 3),
+                   np.empty((ntrial, nstep)).T, np.empty((ntrial, nstep, nq)).transpose(1, 0, 2))
 
     def rows(self, cols: slice) -> ApparatusRecord:
         """The record restricted to trials `cols` (views)."""
@@ -167,8 +168,9 @@ def simulate(
                callback.A_TASK: rec.a_task, callback.U_PERP: rec.u_perp,
                callback.CONTACT: app.contact_force, callback.COMMAND_REC: app.command,
                callback.BEAM: app.beam_angle, callback.QPOS_REC: app.qpos}
-    work = {slot: arr if arr.flags.c_contiguous else np.empty(arr.shape)
-            for slot, arr in outputs.items()}
+    # the callback writes each trial's samples in its own contiguous run of memory
+    work = {slot: trial_major(arr) if trial_major(arr).flags.c_contiguous
+            else np.empty(trial_major(arr).shape) for slot, arr in outputs.items()}
     ctx = _context(law, config, model, ids, team, tare, sensors, noise, work)
     userdata[:, 0], userdata[:, 1], userdata[:, 2] = callback.TAG, ctx.address, np.arange(ntrial)
     warned = _Warnings(ntrial)
@@ -188,10 +190,20 @@ def simulate(
             warned.check(start, stop, ctx.array(callback.NEXT_K), batch.warning)
             if progress is not None:
                 progress(stop - start)
+    step, messages = _failures(ctx, warned, law.dt_s)
     for slot, arr in outputs.items():
-        if work[slot] is not arr:
-            arr[...] = work[slot]
-    return _failures(ctx, warned, law.dt_s)
+        for row in np.flatnonzero(step >= 0):  # samples from the failure on: NaN, not unwritten
+            work[slot][row, step[row]:] = np.nan
+        if not np.shares_memory(work[slot], arr):
+            trial_major(arr)[...] = work[slot]
+    return step, messages
+
+
+def trial_major(arr: np.ndarray) -> np.ndarray:
+    """A time-major (nstep, [2,] ntrial, ...) record as a trial-major (ntrial, nstep, ...) view."""
+    if arr.ndim == 2:
+        return arr.T
+    return arr.transpose(2, 0, 1, 3) if arr.ndim == 4 else arr.transpose(1, 0, 2)
 
 
 def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.ApparatusIds,  # noqa: PLR0913, PLR0917
@@ -216,8 +228,9 @@ def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.Ap
         raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, nsensordata) "
                            f"array (shape {sensors.shape}, strides {sensors.strides})")
     arrays = {cb.PARAMS: params, cb.GAINS: law.gains, cb.OFFSET: law.task.offset,
-              cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare, cb.PRIOR: team.prior,
-              cb.COMMAND: np.zeros((2, ntrial, n)), cb.SENSORS: sensors,
+              cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare,
+              cb.PRIOR: team.prior.transpose(1, 0, 2),
+              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.SENSORS: sensors,
               cb.PAD_ADR: ids.pad_force_adr, cb.ACT_ID: ids.actuator_id,
               cb.NEXT_K: np.zeros(ntrial, dtype=np.int64),
               cb.LAST_CONTACT: np.full((ntrial, n), -1, dtype=np.int64),

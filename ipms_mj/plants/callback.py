@@ -50,7 +50,8 @@ TAG = 5.0e299 + 271828.0
 USERDATA_SLOTS = mjcf.USERDATA_SLOTS
 """userdata of the apparatus model: [TAG, address of the Context, trial row]."""
 
-# Context slots: int64 values, then addresses of C-contiguous arrays.
+# Context slots: int64 values, then addresses of C-contiguous arrays; per-trial arrays are
+# trial-major (ntrial, ...), records (ntrial, nstep, ...), the noise block (ntrial, m, 3, N).
 (NSTEP, NTRIAL, NAGENT, NQ, NU, NSENSORDATA, NSUB, FIRST_K, BLOCK_START, BLOCK_LEN,
  CURRENT_SENSORS, BEAM_ADR, MAX_LOST, PARAMS, GAINS, OFFSET, MATRIX, BIAS, TARE, PRIOR, COMMAND,
  UNIT_NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP, FAIL_CAUSE, MEASURED,
@@ -144,6 +145,12 @@ def _i64_ptr(typingctx, address):  # noqa: ARG001
 
 
 @numba.njit(cache=True)
+def _f64s(ctx, slot, first, shape):
+    """Array slot `slot` from element `first` on, as a C array of `shape`."""
+    return numba.carray(_f64_ptr(ctx[slot] + 8 * first), shape)
+
+
+@numba.njit(cache=True)
 def _check(ctx, t, k, contact, measured, command, eps):  # noqa: PLR0917 (compiled: positional)
     """Fail trial row t at sample k if a pad has read no force for too long, or on NaN or inf.
 
@@ -151,19 +158,19 @@ def _check(ctx, t, k, contact, measured, command, eps):  # noqa: PLR0917 (compil
     (which MuJoCo would zero, with a BADCTRL warning). Returns whether it failed.
     """
     ntrial, n = ctx[NTRIAL], ctx[NAGENT]
-    last = numba.carray(_i64_ptr(ctx[LAST_CONTACT]), (ntrial, n))
+    last = numba.carray(_i64_ptr(ctx[LAST_CONTACT] + 8 * n * t), n)
     fail_step = numba.carray(_i64_ptr(ctx[FAIL_STEP]), ntrial)
     fail_cause = numba.carray(_i64_ptr(ctx[FAIL_CAUSE]), ntrial)
     for i in range(n):
-        if contact[t, i] > eps:
-            last[t, i] = k
+        if contact[0, i] > eps:
+            last[i] = k
     for i in range(n):
-        if k - last[t, i] > ctx[MAX_LOST]:
+        if k - last[i] > ctx[MAX_LOST]:
             fail_step[t], fail_cause[t] = k, i
             return True
     for i in range(n):
-        if not (np.isfinite(contact[t, i]) and np.isfinite(measured[t, i])
-                and np.isfinite(command[0, t, i]) and np.isfinite(command[1, t, i])):
+        if not (np.isfinite(contact[0, i]) and np.isfinite(measured[0, i])
+                and np.isfinite(command[0, 0, i]) and np.isfinite(command[1, 0, i])):
             fail_step[t], fail_cause[t] = k, NONFINITE
             return True
     return False
@@ -188,62 +195,70 @@ def _sensors(m, d, ctx, t, k):
 
 @numba.njit
 def _record(d, ctx, t, k, sensors, command):  # noqa: PLR0917 (compiled: positional)
-    """Record sample k of trial row t: pad forces, beam angle, joint positions, force command."""
-    nstep, ntrial, n, nq = ctx[NSTEP], ctx[NTRIAL], ctx[NAGENT], ctx[NQ]
+    """Record sample k of trial row t: pad forces, beam angle, joint positions, force command.
+
+    Returns:
+      (1, N) the recorded pad forces, N.
+    """
+    nstep, n, nq = ctx[NSTEP], ctx[NAGENT], ctx[NQ]
+    sample = t * nstep + k  # trial-major records: this trial's samples are contiguous
     pad = numba.carray(_i64_ptr(ctx[PAD_ADR]), n)
-    contact = numba.carray(_f64_ptr(ctx[CONTACT]), (nstep, ntrial, n))
-    command_rec = numba.carray(_f64_ptr(ctx[COMMAND_REC]), (nstep, 2, ntrial, n))
-    beam = numba.carray(_f64_ptr(ctx[BEAM]), (nstep, ntrial))
-    qpos_rec = numba.carray(_f64_ptr(ctx[QPOS_REC]), (nstep, ntrial, nq))
+    contact = _f64s(ctx, CONTACT, sample * n, (1, n))
+    command_rec = _f64s(ctx, COMMAND_REC, sample * 2 * n, (2, n))
     for i in range(n):
-        contact[k, t, i] = sensors[pad[i]]
-        command_rec[k, 0, t, i] = command[0, t, i]
-        command_rec[k, 1, t, i] = command[1, t, i]
+        contact[0, i] = sensors[pad[i]]
+        command_rec[0, i] = command[0, 0, i]
+        command_rec[1, i] = command[1, 0, i]
     # a position-stage sensor, current at t_k in the simulation's own sensordata
-    beam[k, t] = numba.carray(_f64_field(d, _SENSORDATA), ctx[NSENSORDATA])[ctx[BEAM_ADR]]
+    beam = numba.carray(_f64_field(d, _SENSORDATA), ctx[NSENSORDATA])[ctx[BEAM_ADR]]
+    _f64s(ctx, BEAM, sample, 1)[0] = beam
     qpos = numba.carray(_f64_field(d, _QPOS), nq)
+    qpos_rec = _f64s(ctx, QPOS_REC, sample * nq, nq)
     for i in range(nq):
-        qpos_rec[k, t, i] = qpos[i]
-    return contact[k]
+        qpos_rec[i] = qpos[i]
+    return contact
 
 
 @numba.njit
 def _sample(m, d, ctx, t, k):
-    """Record, measure, update, command and predict sample k of trial row t; write the controls."""
-    nstep, ntrial, n = ctx[NSTEP], ctx[NTRIAL], ctx[NAGENT]
+    """Record, measure, update, command and predict sample k of trial row t; write the controls.
+
+    The law's kernels run on this trial's own rows, as a batch of one trial.
+    """
+    nstep, n = ctx[NSTEP], ctx[NAGENT]
     params = numba.carray(_f64_ptr(ctx[PARAMS]), NPARAMS)
     gains = numba.carray(_f64_ptr(ctx[GAINS]), (nstep, 2))
     offset = numba.carray(_f64_ptr(ctx[OFFSET]), nstep)
     matrix = numba.carray(_f64_ptr(ctx[MATRIX]), (2, n, n + 1))
-    bias = numba.carray(_f64_ptr(ctx[BIAS]), (ntrial, n))
-    tare = numba.carray(_f64_ptr(ctx[TARE]), (ntrial, n))
-    prior = numba.carray(_f64_ptr(ctx[PRIOR]), (2, ntrial, n))
-    command = numba.carray(_f64_ptr(ctx[COMMAND]), (2, ntrial, n))
-    unit = numba.carray(_f64_ptr(ctx[UNIT_NOISE]), (ntrial, ctx[BLOCK_LEN], 3, n))
-    measured = numba.carray(_f64_ptr(ctx[MEASURED]), (nstep, ntrial, n))
-    estimate = numba.carray(_f64_ptr(ctx[ESTIMATE]), (nstep, 2, ntrial, n))
-    u = numba.carray(_f64_ptr(ctx[U]), (nstep, ntrial, n))
-    a_task = numba.carray(_f64_ptr(ctx[A_TASK]), (nstep, ntrial))
-    u_perp = numba.carray(_f64_ptr(ctx[U_PERP]), (nstep, ntrial, n))
+    bias = _f64s(ctx, BIAS, t * n, (1, n))
+    tare = _f64s(ctx, TARE, t * n, n)
+    prior = _f64s(ctx, PRIOR, t * 2 * n, (2, 1, n))
+    command = _f64s(ctx, COMMAND, t * 2 * n, (2, 1, n))
+    noise = _f64s(ctx, UNIT_NOISE, (t * ctx[BLOCK_LEN] + k - ctx[BLOCK_START]) * 3 * n, (3, n))
+    sample = t * nstep + k
+    measured = _f64s(ctx, MEASURED, sample * n, (1, n))
+    estimate = _f64s(ctx, ESTIMATE, sample * 2 * n, (2, 1, n))
+    u = _f64s(ctx, U, sample * n, (1, n))
+    a_task = _f64s(ctx, A_TASK, sample, 1)
+    u_perp = _f64s(ctx, U_PERP, sample * n, (1, n))
 
     contact = _record(d, ctx, t, k, _sensors(m, d, ctx, t, k), command)
-    noise = unit[t, k - ctx[BLOCK_START]]  # (3, n) unit normals, scaled as streams.Noise does
-    for i in range(n):
-        measured[k, t, i] = (contact[t, i] - tare[t, i]) + noise[2, i] * params[SD]
+    for i in range(n):  # the unit normals scaled as streams.Noise does
+        measured[0, i] = (contact[0, i] - tare[i]) + noise[2, i] * params[SD]
     dt = params[DT]
-    kernels.update_and_command_trial(t, measured[k], prior, gains[k, 0], gains[k, 1], matrix, bias,
-                                     offset[k], estimate[k], u[k], a_task[k], u_perp[k])
-    kernels.propagate_trial(t, estimate[k], u[k], dt, prior)
-    kernels.propagate_trial(t, command, u[k], dt, command)
+    kernels.update_and_command_trial(0, measured, prior, gains[k, 0], gains[k, 1], matrix, bias,
+                                     offset[k], estimate, u, a_task, u_perp)
+    kernels.propagate_trial(0, estimate, u, dt, prior)
+    kernels.propagate_trial(0, command, u, dt, command)
     for i in range(n):
-        command[0, t, i] += noise[0, i] * params[C00]
-        command[1, t, i] += noise[1, i] * params[C11] + params[C10] * noise[0, i]
-    failed = _check(ctx, t, k, contact, measured[k], command, params[CONTACT_EPS])
+        command[0, 0, i] += noise[0, i] * params[C00]
+        command[1, 0, i] += noise[1, i] * params[C11] + params[C10] * noise[0, i]
+    failed = _check(ctx, t, k, contact, measured, command, params[CONTACT_EPS])
     if k + 1 < nstep and not failed:
         act = numba.carray(_i64_ptr(ctx[ACT_ID]), n)
         ctrl = numba.carray(_f64_field(d, _CTRL), ctx[NU])
         for i in range(n):
-            ctrl[act[i]] = command[0, t, i] + params[PRELOAD]
+            ctrl[act[i]] = command[0, 0, i] + params[PRELOAD]
 
 
 def _control(m, d):
