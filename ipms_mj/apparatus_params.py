@@ -84,9 +84,9 @@ class ApparatusParams:
         current_sensors: False (default): a sample's pad forces are those
             MuJoCo computed in the last physics substep, one timestep_s
             (0.5 ms) before the control instant, as a sampled sensor's
-            latency. True: an extra forward pass at the control instant makes
-            them current (mjSTAGE_ACC), which nearly doubled the physics cost
-            here.
+            latency. True: the acceleration stage is recomputed at the control
+            instant to make them current, which costs about as much again as
+            the rest of a physics step.
 
     Raises:
         ValueError: naming the field, the allowed range and the value got.

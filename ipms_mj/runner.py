@@ -145,7 +145,7 @@ def _signals(
         extra = {}
     else:
         contact = plant_rec.contact_force.transpose(trial_major)
-        force = contact - contact[:, :1]  # tared, as the agents' sensors read it
+        force = plant_rec.force.transpose(trial_major)  # tared, as the agents' sensors read it
         rate = plant_rec.command[:, 1].transpose(trial_major)
         extra = {"contact_force": contact,
                  "actuator_force": plant_rec.command[:, 0].transpose(trial_major),

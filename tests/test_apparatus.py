@@ -180,7 +180,7 @@ def _simulate(cfg, noise_of=lambda noise: noise, progress=None):
         progress=progress)
 
 
-def test_unstable_physics_fails_its_trial_only(monkeypatch):
+def test_unstable_physics_fails_its_trial_only(monkeypatch, tmp_path):
     # After the first block of samples, simulation 1's velocities are made huge:
     # MuJoCo warns (BADQVEL) and resets it at its next step, from sample
     # BLOCK_STEPS on; the callback leaves it alone and the other trials run on.
@@ -197,6 +197,7 @@ def test_unstable_physics_fails_its_trial_only(monkeypatch):
             batches[0].bind("qvel")[1] = 1e12
 
     monkeypatch.setattr(mujoco.batch, "Batch", Spy)
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
     step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
     assert step.tolist() == [-1, apparatus.BLOCK_STEPS, -1]
     assert messages[0] == messages[2] == ""

@@ -13,10 +13,13 @@ there, as a lab zeroes its sensors with the fingers resting, so a finger lifts
 off only if its command falls below -p.
 
 Physics substeps between control updates (`apparatus.timestep_s`); all trials
-of a chunk run in one `mujoco.batch.Batch`. By default sample k's pad forces
-are those of the last physics substep before t_k (a latency of one timestep,
-0.5 ms); ``apparatus.current_sensors`` reads them at t_k itself with an extra
-forward pass (``Batch.step(..., stage=mjSTAGE_ACC)``).
+of a chunk run in one `mujoco.batch.Batch`, and the law runs inside the
+physics, as MuJoCo's control callback (`ipms_mj.plants.callback`), on the
+batch's threads; each `Batch.step` call advances `BLOCK_STEPS` control
+periods. By default sample k's pad forces are those of the last physics
+substep before t_k (a latency of one timestep, 0.5 ms);
+``apparatus.current_sensors`` reads them at t_k itself, recomputing the
+acceleration stage there. The beam angle and joint positions are those at t_k.
 
 Finger weight: with ``apparatus.finger_gravcomp`` (default) the finger bodies
 are gravity-compensated, so the pads carry the actuator force alone; the pads
@@ -25,9 +28,9 @@ light fingers and the beam locked, the tared contact force equals the command
 and the plant reproduces the ideal plant driven by the same noise.
 
 A trial stops (its later samples NaN) when MuJoCo raises a warning counter
-(NaN, inf or huge state: MuJoCo then resets that simulation), when its state
-is not finite, or when a finger's pad reads no contact force for longer than
-``apparatus.max_contact_loss_s``.
+(NaN, inf or huge state: MuJoCo then resets that simulation), when a pad
+force, measurement or force command is not finite, or when a finger's pad
+reads no contact force for longer than ``apparatus.max_contact_loss_s``.
 """
 
 from __future__ import annotations
@@ -90,15 +93,17 @@ class ApparatusRecord:
 
     Attributes:
       contact_force: (nstep, ntrial, 4) pad normal force, noise-free, N
-        (with the preload; the tared force is this minus its value at t = 0).
+        (with the preload).
+      force: (nstep, ntrial, 4) the same, tared: minus its value at t = 0, N.
       command: (nstep, 2, ntrial, 4) the agents' force command [force (N),
         rate (N/s)] at t_k; force k is the actuator force applied over
         [t_k-1, t_k).
-      beam_angle: (nstep, ntrial) beam tilt, rad (positive: B's end down).
+      beam_angle: (nstep, ntrial) beam tilt at t_k, rad (positive: B's end down).
       qpos: (nstep, ntrial, nq) joint positions (beam hinge rad, fingers m).
     """
 
     contact_force: np.ndarray
+    force: np.ndarray
     command: np.ndarray
     beam_angle: np.ndarray
     qpos: np.ndarray
@@ -106,15 +111,17 @@ class ApparatusRecord:
     @classmethod
     def empty(cls, nstep: int, ntrial: int, nq: int) -> ApparatusRecord:
         """Uninitialised arrays, stored trial-major (`trial_major`) in these time-major shapes."""
-        n = len(FINGER_NAMES)
-        return cls(np.empty((ntrial, nstep, n)).transpose(1, 0, 2),
+        n, by_trial = len(FINGER_NAMES), (1, 0, 2)
+        return cls(np.empty((ntrial, nstep, n)).transpose(by_trial),
+                   np.empty((ntrial, nstep, n)).transpose(by_trial),
                    np.empty((ntrial, nstep, 2, n)).transpose(1, 2, 0, 3),
-                   np.empty((ntrial, nstep)).T, np.empty((ntrial, nstep, nq)).transpose(1, 0, 2))
+                   np.empty((ntrial, nstep)).T, np.empty((ntrial, nstep, nq)).transpose(by_trial))
 
     def rows(self, cols: slice) -> ApparatusRecord:
         """The record restricted to trials `cols` (views)."""
-        return ApparatusRecord(self.contact_force[:, cols], self.command[:, :, cols],
-                               self.beam_angle[:, cols], self.qpos[:, cols])
+        return ApparatusRecord(self.contact_force[:, cols], self.force[:, cols],
+                               self.command[:, :, cols], self.beam_angle[:, cols],
+                               self.qpos[:, cols])
 
 
 def simulate(
@@ -166,7 +173,8 @@ def simulate(
     team = TeamController(law, shares)
     outputs = {callback.MEASURED: measured_out, callback.ESTIMATE: rec.estimate, callback.U: rec.u,
                callback.A_TASK: rec.a_task, callback.U_PERP: rec.u_perp,
-               callback.CONTACT: app.contact_force, callback.COMMAND_REC: app.command,
+               callback.CONTACT: app.contact_force, callback.FORCE: app.force,
+               callback.COMMAND_REC: app.command,
                callback.BEAM: app.beam_angle, callback.QPOS_REC: app.qpos}
     # the callback writes each trial's samples in its own contiguous run of memory
     work = {slot: trial_major(arr) if trial_major(arr).flags.c_contiguous

@@ -55,8 +55,8 @@ USERDATA_SLOTS = mjcf.USERDATA_SLOTS
 (NSTEP, NTRIAL, NAGENT, NQ, NU, NSENSORDATA, NSUB, FIRST_K, BLOCK_START, BLOCK_LEN,
  CURRENT_SENSORS, BEAM_ADR, MAX_LOST, PARAMS, GAINS, OFFSET, MATRIX, BIAS, TARE, PRIOR, COMMAND,
  UNIT_NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP, FAIL_CAUSE, MEASURED,
- ESTIMATE, U, A_TASK, U_PERP, CONTACT, COMMAND_REC, BEAM, QPOS_REC, ACCELERATION_STAGE,
- CONTEXT_LEN) = range(40)
+ ESTIMATE, U, A_TASK, U_PERP, CONTACT, FORCE, COMMAND_REC, BEAM, QPOS_REC, ACCELERATION_STAGE,
+ CONTEXT_LEN) = range(41)
 # PARAMS entries (float64)
 DT, TIMESTEP, PRELOAD, CONTACT_EPS, C00, C10, C11, SD, NPARAMS = range(9)
 
@@ -243,8 +243,10 @@ def _sample(m, d, ctx, t, k):
     u_perp = _f64s(ctx, U_PERP, sample * n, (1, n))
 
     contact = _record(d, ctx, t, k, _sensors(m, d, ctx, t, k), command)
+    force = _f64s(ctx, FORCE, sample * n, n)
     for i in range(n):  # the unit normals scaled as streams.Noise does
-        measured[0, i] = (contact[0, i] - tare[i]) + noise[2, i] * params[SD]
+        force[i] = contact[0, i] - tare[i]
+        measured[0, i] = force[i] + noise[2, i] * params[SD]
     dt = params[DT]
     kernels.update_and_command_trial(0, measured, prior, gains[k, 0], gains[k, 1], matrix, bias,
                                      offset[k], estimate, u, a_task, u_perp)
