@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def update_and_command_trial(t, measured, prior, gain0, gain1, matrix, bias, offset_k, post, u,  # noqa: PLR0917 (compiled: positional)
                              a_task, u_perp):
     """`update_and_command` of trial t alone (the arrays as there; allocates nothing)."""
@@ -66,7 +66,7 @@ def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, po
                                  u, a_task, u_perp)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def propagate_trial(t, z_in, u, dt_s, z_out):
     """`propagate` of trial t alone (the arrays as there; allocates nothing)."""
     half_dt2 = 0.5 * dt_s * dt_s

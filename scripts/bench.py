@@ -33,6 +33,10 @@ the allocator reuses it afterwards). JSON keys are stable:
 - apparatus_closed_over_open: their ratio (target >= 0.8), at --threads: the
   median over paired runs (open, then closed), with _min and _max beside it,
   because this shared virtual machine's speed drifts by +-20 % between runs.
+- apparatus_replay_over_open: a diagnostic of the same pairs: the open loop
+  over the physics alone driven by the closed loop's own actuator commands
+  (replayed by a minimal control callback, same call pattern). It bounds what
+  the ratio above can reach: the solver works harder when the forces move.
 - apparatus_closed_over_open_1thread: the same ratio on one thread.
 - apparatus_batch_s: one closed-loop apparatus batch of the full size
   (182 trials x 23 s), s, for the absolute figure.
@@ -50,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import io
 import json
 import platform
@@ -60,12 +65,14 @@ from pathlib import Path
 
 import mujoco
 import mujoco.batch
+import numba
 import numpy as np
 
 from ipms_mj import analysis, cli, laws, runner
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj.plants import apparatus
+from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
 
@@ -172,31 +179,86 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
             batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
     def closed_loop():
-        runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)
+        return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
+                          threads=threads)
 
-    # Paired runs, open then closed, so that both see the same state of this
-    # shared machine; the figures are the medians over the pairs.
+    closed = closed_loop()
+    commands = np.ascontiguousarray(closed.actuator_force.transpose(1, 0, 2))
+    commands += short.apparatus.preload_n
+
+    def replay():
+        batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
+        batch.bind("sensordata")
+        batch.reset(keyframe=model.key("home").id)
+        qpos = batch.bind("qpos")
+        qpos[:, :] = closed.qpos[:, 0]  # the closed loop's start (fingers at the preload)
+        _replay(batch, commands, nsub)
+        return qpos
+
+    # Paired runs, open then closed (then the replay), so that each pair sees
+    # the same state of this shared machine; the figures are medians over pairs.
     open_loop()
-    closed_loop()
-    pairs = []
-    for _ in range(max(repeat, 3)):
+    if not np.array_equal(replay(), closed.qpos[:, -1]):
+        raise RuntimeError("the replayed commands did not reproduce the closed loop")
+    times = []
+    for _ in range(max(repeat, 5)):
         start = time.perf_counter()
         open_loop()
         middle = time.perf_counter()
         closed_loop()
-        pairs.append((middle - start, time.perf_counter() - middle))
-    open_s, closed_s = (np.median([p[i] for p in pairs]) for i in (0, 1))
-    ratios = [o / c for o, c in pairs]
+        end = time.perf_counter()
+        replay()
+        times.append((middle - start, end - middle, time.perf_counter() - end))
+    open_s, closed_s = (np.median([p[i] for p in times]) for i in (0, 1))
+    ratios = [o / c for o, c, _ in times]
     out = {"apparatus_closed_steps_per_s": physics_steps / closed_s,
            "apparatus_open_steps_per_s": physics_steps / open_s,
            "apparatus_closed_over_open": float(np.median(ratios)),
            "apparatus_closed_over_open_min": min(ratios),
-           "apparatus_closed_over_open_max": max(ratios)}
+           "apparatus_closed_over_open_max": max(ratios),
+           "apparatus_replay_over_open": float(np.median([o / r for o, _, r in times]))}
     if full_size:
         start = time.perf_counter()
         runner.run(cfg, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)
         out["apparatus_batch_s"] = time.perf_counter() - start
     return out
+
+
+@numba.cfunc(numba.types.void(numba.types.voidptr, numba.types.voidptr))
+def _replay_control(m, d):  # noqa: ARG001 (MuJoCo's signature)
+    """mjcb_control replaying a table of controls: userdata = [tag, table slots, row]."""
+    userdata = numba.carray(cb._f64_field(d, cb._USERDATA), cb.USERDATA_SLOTS)
+    if userdata[0] != cb.TAG:
+        return
+    # slots: table, nstep, ntrial, substeps per period, the timestep (s) as a 1-array
+    slots = numba.carray(cb._i64_ptr(np.int64(userdata[1])), 5)
+    table = numba.carray(cb._f64_ptr(slots[0]), (slots[1], slots[2], 4))
+    timestep = numba.carray(cb._f64_ptr(slots[4]), 1)[0]
+    substep = np.int64(np.round(cb._f64(d, cb._TIME) / timestep))
+    k = substep // slots[3]
+    if substep % slots[3] == 0 and k + 1 < slots[1]:
+        ctrl = numba.carray(cb._f64_field(d, cb._CTRL), 4)
+        for i in range(4):
+            ctrl[i] = table[k + 1, np.int64(userdata[2]), i]
+
+
+def _replay(batch: mujoco.batch.Batch, commands: np.ndarray, nsub: int) -> None:
+    """Step `batch` through the (nstep, ntrial, 4) actuator controls, as the closed loop does."""
+    nstep, ntrial = commands.shape[:2]
+    timestep = np.array([batch.get_model(0).opt.timestep])
+    slots = np.array([commands.ctypes.data, nstep, ntrial, nsub, timestep.ctypes.data],
+                     dtype=np.int64)
+    userdata = batch.bind("userdata")
+    userdata[:, 0], userdata[:, 1], userdata[:, 2] = cb.TAG, slots.ctypes.data, np.arange(ntrial)
+    batch.bind("ctrl")[:] = commands[0]
+    pointer = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(_replay_control.address)
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(pointer)
+    try:
+        for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
+            batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
+    finally:
+        mujoco.set_mjcb_control(previous)
 
 
 def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, float]:
