@@ -1,14 +1,14 @@
 """The apparatus's closed loop as a compiled MuJoCo control callback, run on the batch's threads.
 
 MuJoCo calls ``mjcb_control(m, d)`` inside every ``mj_step``, after the
-position and velocity stages and before the actuation. `control_function` (a numba
-``cfunc``) runs there, one simulation at a time, on whichever thread of the
-`mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
+position and velocity stages and before the actuation. `control_function` (a
+numba ``cfunc``) runs there, one simulation at a time, on whichever thread of
+the `mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
 forces, runs that trial's Kalman update, commands and prediction
 (`controllers.kernels`, the same code as the ideal plant's), writes the
 actuator controls, and records the sample. Python then steps a whole block of
-control periods per `Batch.step` call, and the controller runs in parallel
-with, and at the cost of, a few multiply-adds next to the physics.
+control periods per `Batch.step` call, and the controller runs on the batch's
+threads, beside the physics, instead of between its calls.
 
 A simulation is the callback's when its ``userdata`` holds `TAG`; its other
 slots give the address of its batch's `Context` and its trial row. Any other
