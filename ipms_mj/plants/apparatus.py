@@ -177,8 +177,9 @@ def simulate(
                callback.COMMAND_REC: app.command,
                callback.BEAM: app.beam_angle, callback.QPOS_REC: app.qpos}
     # the callback writes each trial's samples in its own contiguous run of memory
-    work = {slot: trial_major(arr) if trial_major(arr).flags.c_contiguous
-            else np.empty(trial_major(arr).shape) for slot, arr in outputs.items()}
+    by_trial = {slot: _trial_major(arr) for slot, arr in outputs.items()}
+    work = {slot: arr if arr.flags.c_contiguous else np.empty(arr.shape)
+            for slot, arr in by_trial.items()}
     ctx = _context(law, config, model, ids, team, tare, sensors, noise, work)
     userdata[:, 0], userdata[:, 1], userdata[:, 2] = callback.TAG, ctx.address, np.arange(ntrial)
     warned = _Warnings(ntrial)
@@ -198,16 +199,14 @@ def simulate(
             warned.check(start, stop, ctx.array(callback.NEXT_K), batch.warning)
             if progress is not None:
                 progress(stop - start)
-    step, messages = _failures(ctx, warned, law.dt_s)
-    for slot, arr in outputs.items():
-        for row in np.flatnonzero(step >= 0):  # samples from the failure on: NaN, not unwritten
-            work[slot][row, step[row]:] = np.nan
-        if not np.shares_memory(work[slot], arr):
-            trial_major(arr)[...] = work[slot]
-    return step, messages
+    for slot, arr in by_trial.items():
+        if work[slot] is not arr:
+            arr[...] = work[slot]
+    # a failed trial's samples from its failure on were not written: the runner sets them to NaN
+    return _failures(ctx, warned, law.dt_s)
 
 
-def trial_major(arr: np.ndarray) -> np.ndarray:
+def _trial_major(arr: np.ndarray) -> np.ndarray:
     """A time-major (nstep, [2,] ntrial, ...) record as a trial-major (ntrial, nstep, ...) view."""
     if arr.ndim == 2:
         return arr.T

@@ -17,17 +17,13 @@ import functools
 import mujoco
 from mujoco.introspect import ast_nodes, structs
 
-_SCALARS = {
+_SCALARS = {  # the scalar types up to the fields read; another one raises LayoutError
     "int": ctypes.c_int,
-    "unsigned int": ctypes.c_uint,
     "mjtSize": ctypes.c_int64,
     "size_t": ctypes.c_size_t,
     "uintptr_t": ctypes.c_size_t,
     "mjtBool": ctypes.c_ubyte,
-    "mjtByte": ctypes.c_ubyte,
     "mjtNum": ctypes.c_double,
-    "float": ctypes.c_float,
-    "double": ctypes.c_double,
 }
 
 DATA_POINTERS = ("qpos", "ctrl", "userdata", "sensordata")
