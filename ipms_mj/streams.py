@@ -65,18 +65,10 @@ class Noise:
           v (stop - start, ntrial, N): measurement noise, N. Time-major views of
           a buffer that the next call overwrites.
         """
-        packed = self.packed_block(start, stop)
-        return packed[:, :2], packed[:, 2]
-
-    def packed_block(self, start: int, stop: int) -> np.ndarray:
-        """`block` as one C-contiguous (stop - start, 3, ntrial, N) array: [w_force, w_rate, v].
-
-        The next call overwrites it.
-        """
         m, nt, na = stop - start, self.ntrial, self.nagent
         unit = self.unit_block(start, stop)
         if self._generators is None:
-            return np.zeros((m, 3, nt, na))
+            return np.zeros((m, 2, nt, na)), np.zeros((m, nt, na))
         if self._time_major is None or self._time_major.shape[0] < m:
             self._time_major = np.empty((m, 3, nt, na))
         out = self._time_major[:m]
@@ -86,7 +78,7 @@ class Noise:
         out[:, 1] += c10 * out[:, 0]  # w_rate = c11 n1 + c10 n0
         out[:, 0] *= c00  # w_force = c00 n0
         out[:, 2] *= sd
-        return out
+        return out[:, :2], out[:, 2]
 
     @property
     def scale(self) -> tuple[float, float, float, float]:
