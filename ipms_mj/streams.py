@@ -10,7 +10,12 @@ in blocks, the stream is the same as drawn at once.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numpy as np
+
+from ipms_mj import ziggurat
 
 
 def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -86,6 +91,31 @@ class Noise:
         c = self._chol
         return float(c[0, 0]), float(c[1, 0]), float(c[1, 1]), self._sd
 
+    @contextlib.contextmanager
+    def lent(self) -> Iterator[np.ndarray | None]:
+        """Lend the trials' generators to compiled code that draws the unit normals itself.
+
+        That code draws each trial's normals with `ziggurat.standard_normal`,
+        step after step, in the order of `unit_block` (the same numbers).
+        Meanwhile each generator's lock is held, so no Python code draws from
+        it; afterwards the stream's position is not known here, and
+        `unit_block` refuses to go on.
+
+        Yields:
+          (ntrial, ziggurat.NADDRESSES) int64 `ziggurat.addresses` of each
+          trial's generator, or None for noise-free runs.
+        """
+        if self._next != 0:
+            raise ValueError(f"noise can be lent only from step 0, not {self._next}")
+        self._next = -1
+        if self._generators is None:
+            yield None
+            return
+        with contextlib.ExitStack() as locks:
+            for gen in self._generators:
+                locks.enter_context(gen.bit_generator.lock)
+            yield np.array([ziggurat.addresses(gen) for gen in self._generators])
+
     def unit_block(self, start: int, stop: int) -> np.ndarray:
         """The unit normals of steps start..stop-1, trial-major: C-contiguous (ntrial, m, 3, N).
 
@@ -93,8 +123,9 @@ class Noise:
         them into the noise exactly as `block` does.
         """
         if start != self._next:
-            raise ValueError(f"noise blocks must be consecutive: expected start {self._next}, "
-                             f"got {start}")
+            raise ValueError("noise lent to compiled code cannot be drawn here" if self._next < 0
+                             else f"noise blocks must be consecutive: expected start "
+                                  f"{self._next}, got {start}")
         self._next = stop
         m, nt, na = stop - start, self.ntrial, self.nagent
         if self._unit is None or self._unit.shape[1] != m:

@@ -12,9 +12,8 @@ from controllers.law import Record
 from ipms_mj import config as config_mod
 from ipms_mj import laws, presets, runner
 from ipms_mj.laws import process_cov
-from ipms_mj.plants import apparatus
+from ipms_mj.plants import apparatus, callback
 from ipms_mj.runner import Plant
-from ipms_mj.streams import Noise
 from ipms_mj.trials import AGENT_SIGNALS
 
 LIGHT_FINGER_KG = 0.002
@@ -153,29 +152,14 @@ def test_lost_contact_fails_that_trial_and_keeps_the_others():
         np.testing.assert_array_equal(alone.force[0], trials.force[row])
 
 
-class _KickedNoise(Noise):
-    """The runner's noise, with one unit normal of one trial replaced by `value`."""
-
-    def __init__(self, noise: Noise, row: int, step: int, value: float):
-        self.__dict__.update(noise.__dict__)
-        self._kick = row, step, value
-
-    def unit_block(self, start, stop):
-        unit = super().unit_block(start, stop)
-        row, step, value = self._kick
-        if start <= step < stop:
-            unit[row, step - start, 0, 1] = value  # finger 1's force command
-        return unit
-
-
-def _simulate(cfg, noise_of=lambda noise: noise, progress=None):
-    """apparatus.simulate of 3 trials as the runner calls it, with the noise of noise_of(noise)."""
+def _simulate(cfg, progress=None):
+    """apparatus.simulate of 3 trials as the runner calls it."""
     model = apparatus.build(cfg.apparatus)
     law = laws.law_params(cfg)
     shares, noise = runner.trial_inputs(cfg, 0, [0, 1, 2])
     nstep = cfg.trial.nstep
     return apparatus.simulate(
-        law, cfg, model, shares, noise_of(noise), measured_out=np.empty((nstep, 3, 4)),
+        law, cfg, model, shares, noise, measured_out=np.empty((nstep, 3, 4)),
         rec=Record.empty(nstep, 3, 4), app=apparatus.ApparatusRecord.empty(nstep, 3, model.nq),
         progress=progress)
 
@@ -204,9 +188,22 @@ def test_unstable_physics_fails_its_trial_only(monkeypatch, tmp_path):
     assert messages[1].startswith("MuJoCo warning mjWARN_BADQVEL (unstable physics) at step 128 ")
 
 
-def test_nan_in_the_loop_fails_its_trial_at_that_sample():
-    cfg = make_config("trial.duration_s=0.5")
-    step, messages = _simulate(cfg, lambda noise: _KickedNoise(noise, 2, 200, np.nan))
-    # the NaN enters trial 2's force command at sample 200, which fails there
-    assert step.tolist() == [-1, -1, 200]
-    assert messages[2].startswith("state became NaN or inf at step 200 ")
+def test_nan_in_the_loop_fails_its_trial_at_that_sample(monkeypatch):
+    # After the first block of samples, trial 2's force command (the state the
+    # callback integrates) is set to NaN: its next sample, BLOCK_STEPS, fails.
+    contexts, kicked = [], []
+
+    def context(*args):
+        contexts.append(apparatus_context(*args))
+        return contexts[-1]
+
+    def progress(_):
+        if not kicked:
+            contexts[0].array(callback.COMMAND)[2, 0, 1] = np.nan  # finger 1's force command
+            kicked.append(True)
+
+    apparatus_context = apparatus._context
+    monkeypatch.setattr(apparatus, "_context", context)
+    step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
+    assert step.tolist() == [-1, -1, apparatus.BLOCK_STEPS]
+    assert messages[2].startswith(f"state became NaN or inf at step {apparatus.BLOCK_STEPS} ")

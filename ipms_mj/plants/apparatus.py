@@ -43,6 +43,7 @@ import mujoco.batch
 import numpy as np
 
 from controllers.law import LawParams, Record, TeamController
+from ipms_mj import ziggurat
 from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.plants import callback, mjcf, mjlayout
@@ -183,10 +184,12 @@ def simulate(
     ctx = _context(law, config, model, ids, team, tare, sensors, noise, work)
     userdata[:, 0], userdata[:, 1], userdata[:, 2] = callback.TAG, ctx.address, np.arange(ntrial)
     warned = _Warnings(ntrial)
-    with callback.installed():
+    with callback.installed(), noise.lent() as generators:
+        ctx.set(callback.NOISY, int(generators is not None))
+        ctx.point(callback.GENERATORS, np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
+                  if generators is None else generators)
         for start in range(0, nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, nstep)
-            ctx.point(callback.UNIT_NOISE, noise.unit_block(start, stop))
             ctx.set(callback.BLOCK_START, start)
             ctx.set(callback.BLOCK_LEN, stop - start)
             ctx.set(callback.FIRST_K, start)
@@ -237,7 +240,8 @@ def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.Ap
     arrays = {cb.PARAMS: params, cb.GAINS: law.gains, cb.OFFSET: law.task.offset,
               cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare,
               cb.PRIOR: team.prior.transpose(1, 0, 2),
-              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.SENSORS: sensors,
+              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.UNIT_NOISE: np.zeros((ntrial, 3, n)),
+              cb.SENSORS: sensors,
               cb.PAD_ADR: ids.pad_force_adr, cb.ACT_ID: ids.actuator_id,
               cb.NEXT_K: np.zeros(ntrial, dtype=np.int64),
               cb.LAST_CONTACT: np.full((ntrial, n), -1, dtype=np.int64),

@@ -42,6 +42,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from controllers import kernels
+from ipms_mj import ziggurat
 from ipms_mj.plants import mjcf, mjlayout
 
 TAG = 5.0e299 + 271828.0
@@ -51,12 +52,14 @@ USERDATA_SLOTS = mjcf.USERDATA_SLOTS
 """userdata of the apparatus model: [TAG, address of the Context, trial row]."""
 
 # Context slots: int64 values, then addresses of C-contiguous arrays; per-trial arrays are
-# trial-major (ntrial, ...), records (ntrial, nstep, ...), the noise block (ntrial, m, 3, N).
+# trial-major (ntrial, ...), records (ntrial, nstep, ...). GENERATORS: (ntrial,
+# ziggurat.NADDRESSES) each trial's noise generator (`streams.Noise.lent`); UNIT_NOISE:
+# (ntrial, 3, N) the unit normals of each trial's current sample, drawn there when NOISY.
 (NSTEP, NTRIAL, NAGENT, NQ, NU, NSENSORDATA, NSUB, FIRST_K, BLOCK_START, BLOCK_LEN,
- CURRENT_SENSORS, BEAM_ADR, MAX_LOST, PARAMS, GAINS, OFFSET, MATRIX, BIAS, TARE, PRIOR, COMMAND,
- UNIT_NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP, FAIL_CAUSE, MEASURED,
- ESTIMATE, U, A_TASK, U_PERP, CONTACT, FORCE, COMMAND_REC, BEAM, QPOS_REC, ACCELERATION_STAGE,
- CONTEXT_LEN) = range(41)
+ CURRENT_SENSORS, BEAM_ADR, MAX_LOST, NOISY, PARAMS, GAINS, OFFSET, MATRIX, BIAS, TARE, PRIOR,
+ COMMAND, GENERATORS, UNIT_NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP,
+ FAIL_CAUSE, MEASURED, ESTIMATE, U, A_TASK, U_PERP, CONTACT, FORCE, COMMAND_REC, BEAM, QPOS_REC,
+ ACCELERATION_STAGE, CONTEXT_LEN) = range(43)
 # PARAMS entries (float64)
 DT, TIMESTEP, PRELOAD, CONTACT_EPS, C00, C10, C11, SD, NPARAMS = range(9)
 
@@ -234,7 +237,13 @@ def _sample(m, d, ctx, t, k):
     tare = _f64s(ctx, TARE, t * n, n)
     prior = _f64s(ctx, PRIOR, t * 2 * n, (2, 1, n))
     command = _f64s(ctx, COMMAND, t * 2 * n, (2, 1, n))
-    noise = _f64s(ctx, UNIT_NOISE, (t * ctx[BLOCK_LEN] + k - ctx[BLOCK_START]) * 3 * n, (3, n))
+    noise = _f64s(ctx, UNIT_NOISE, t * 3 * n, (3, n))
+    if ctx[NOISY]:  # this sample's 3N unit normals, in the order of Noise.unit_block
+        generator = numba.carray(_i64_ptr(ctx[GENERATORS] + 8 * ziggurat.NADDRESSES * t),
+                                 ziggurat.NADDRESSES)
+        for j in range(3):
+            for i in range(n):
+                noise[j, i] = ziggurat.standard_normal(generator)
     sample = t * nstep + k
     measured = _f64s(ctx, MEASURED, sample * n, (1, n))
     estimate = _f64s(ctx, ESTIMATE, sample * 2 * n, (2, 1, n))
