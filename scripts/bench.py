@@ -30,6 +30,8 @@ the allocator reuses it afterwards). JSON keys are stable:
 - apparatus_open_steps_per_s: the same model, trials and call pattern
   (one `Batch.step` per block of `apparatus.BLOCK_STEPS` control periods)
   with constant controls (target plus preload) and no control callback.
+  Like the closed loop, it runs with MuJoCo's profiling timers off
+  (`callback.timers_off`), so that both measure the same physics.
 - apparatus_closed_over_open: their ratio (target >= 0.8), at --threads: the
   median over paired runs (open, then closed), with _min and _max beside it,
   because this shared virtual machine's speed drifts by +-20 % between runs.
@@ -37,6 +39,9 @@ the allocator reuses it afterwards). JSON keys are stable:
   over the physics alone driven by the closed loop's own actuator commands
   (replayed by a minimal control callback, same call pattern). It bounds what
   the ratio above can reach: the solver works harder when the forces move.
+- apparatus_timers_slowdown: the open loop with the profiling timers that
+  the MuJoCo Python bindings install by default, over the same without
+  (median over the same pairs): what `callback.timers_off` saves.
 - apparatus_closed_over_open_1thread: the same ratio on one thread.
 - apparatus_batch_s: one closed-loop apparatus batch of the full size
   (182 trials x 23 s), s, for the absolute figure.
@@ -170,13 +175,14 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     nsub, nstep = apparatus.substeps(short), short.trial.nstep
     physics_steps = ntrial * nsub * (nstep - 1)
 
-    def open_loop():
+    def open_loop(timers: bool = False):
         batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
         batch.bind("sensordata")
         batch.reset(keyframe=model.key("home").id)
         batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
-        for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-            batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
+        with contextlib.nullcontext() if timers else cb.timers_off():
+            for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
+                batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
     def closed_loop():
         return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
@@ -195,28 +201,28 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         _replay(batch, commands, nsub)
         return qpos
 
-    # Paired runs, open then closed (then the replay), so that each pair sees
-    # the same state of this shared machine; the figures are medians over pairs.
+    def timed(fn: Callable[[], object]) -> float:
+        start = time.perf_counter()
+        fn()
+        return time.perf_counter() - start
+
+    # Paired runs, open then closed (then the replay and the open loop with
+    # timers), so that each pair sees the same state of this shared machine;
+    # the figures are medians over pairs.
     open_loop()
     if not np.array_equal(replay(), closed.qpos[:, -1]):
         raise RuntimeError("the replayed commands did not reproduce the closed loop")
-    times = []
-    for _ in range(max(repeat, 5)):
-        start = time.perf_counter()
-        open_loop()
-        middle = time.perf_counter()
-        closed_loop()
-        end = time.perf_counter()
-        replay()
-        times.append((middle - start, end - middle, time.perf_counter() - end))
-    open_s, closed_s = (np.median([p[i] for p in times]) for i in (0, 1))
-    ratios = [o / c for o, c, _ in times]
+    times = np.array([[timed(open_loop), timed(closed_loop), timed(replay),
+                       timed(lambda: open_loop(timers=True))] for _ in range(max(repeat, 5))])
+    open_s, closed_s = np.median(times[:, :2], axis=0)
+    ratios = times[:, 0] / times[:, 1]
     out = {"apparatus_closed_steps_per_s": physics_steps / closed_s,
            "apparatus_open_steps_per_s": physics_steps / open_s,
            "apparatus_closed_over_open": float(np.median(ratios)),
-           "apparatus_closed_over_open_min": min(ratios),
-           "apparatus_closed_over_open_max": max(ratios),
-           "apparatus_replay_over_open": float(np.median([o / r for o, _, r in times]))}
+           "apparatus_closed_over_open_min": float(ratios.min()),
+           "apparatus_closed_over_open_max": float(ratios.max()),
+           "apparatus_replay_over_open": float(np.median(times[:, 0] / times[:, 2])),
+           "apparatus_timers_slowdown": float(np.median(times[:, 3] / times[:, 0]))}
     if full_size:
         start = time.perf_counter()
         runner.run(cfg, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)
@@ -255,8 +261,9 @@ def _replay(batch: mujoco.batch.Batch, commands: np.ndarray, nsub: int) -> None:
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(pointer)
     try:
-        for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-            batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
+        with cb.timers_off():
+            for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
+                batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
     finally:
         mujoco.set_mjcb_control(previous)
 

@@ -73,3 +73,19 @@ def test_installed_restores_the_previous_callback():
     with callback.installed():
         assert mujoco.get_mjcb_control() is callback.control_function()
     assert mujoco.get_mjcb_control() is previous
+
+
+def test_timers_are_off_inside_and_restored_after():
+    model = mujoco.MjModel.from_xml_string(_FOREIGN.format(nuser=0))
+    data = mujoco.MjData(model)  # the bindings' first MjData installs their timer
+    step_timer = data.timer[mujoco.mjtTimer.mjTIMER_STEP]
+    timer = ctypes.c_void_p.in_dll(callback._library(), "mjcb_time")
+    before = timer.value
+    assert before is not None
+    with callback.installed():
+        assert timer.value is None
+        mujoco.mj_step(model, data, nstep=5)
+        assert step_timer.duration == 0.0  # MuJoCo counted the steps but read no clock
+    assert timer.value == before
+    mujoco.mj_step(model, data, nstep=5)
+    assert step_timer.duration > 0.0

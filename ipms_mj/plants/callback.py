@@ -74,6 +74,7 @@ _FLG_RNEPOST = _DATA["flg_rnepost"]
 _NUSERDATA = mjlayout.model_offsets()["nuserdata"]
 
 
+@functools.cache
 def _library() -> ctypes.CDLL:
     """The MuJoCo library the bindings use (the mj_* functions the callback calls)."""
     found = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
@@ -361,16 +362,35 @@ def acceleration_stage() -> np.ndarray:
                     dtype=np.int64)
 
 
+@contextlib.contextmanager
+def timers_off() -> Iterator[None]:
+    """MuJoCo's profiling timers off meanwhile (the C global mjcb_time NULL); restored after.
+
+    The Python bindings install a timer (two clock_gettime calls at each of
+    MuJoCo's ~15 timer points per step) when they make their first MjData.
+    Nothing here reads ``data.timer``, and the timer costs about a fifth of
+    this model's physics (scripts/bench.py: apparatus_timers_slowdown).
+    """
+    timer = ctypes.c_void_p.in_dll(_library(), "mjcb_time")
+    previous = timer.value
+    timer.value = None
+    try:
+        yield
+    finally:
+        timer.value = previous
+
+
 _installed = threading.Lock()
 
 
 @contextlib.contextmanager
 def installed() -> Iterator[None]:
-    """Install the callback as MuJoCo's (process-wide) mjcb_control, and restore the previous one.
+    """Install the callback as MuJoCo's (process-wide) mjcb_control, with `timers_off`.
 
-    One apparatus simulation at a time per process: a second one waits here.
+    Both are restored afterwards. One apparatus simulation at a time per
+    process: a second one waits here.
     """
-    with _installed:
+    with _installed, timers_off():
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(control_function())
         try:
