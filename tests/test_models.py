@@ -121,6 +121,18 @@ def test_variant_compiles_with_the_base_layout(name):
     assert mujoco.mj_stateSize(model, full) == mujoco.mj_stateSize(base, full)
 
 
+@pytest.mark.parametrize("name", VARIANTS)
+def test_build_model_is_its_spec_compiled(name):
+    """build_model compiles once and patches the contacts: the same model as compiling after."""
+    patched = mjcf.build_model(VARIANTS[name])
+    compiled = mjcf.build_spec(VARIANTS[name]).compile()
+    fields = [f for f in dir(compiled) if isinstance(getattr(compiled, f), np.ndarray)]
+    assert "pair_solref" in fields and len(fields) > 100
+    for field in fields:
+        np.testing.assert_array_equal(getattr(patched, field), getattr(compiled, field),
+                                      err_msg=field)
+
+
 def test_build_spec_leaves_the_base_unchanged():
     base = mjcf.load_spec()
     before = base.to_xml()

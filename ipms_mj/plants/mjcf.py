@@ -71,6 +71,29 @@ def build_spec(params: ApparatusParams, *, base: mujoco.MjSpec | None = None) ->
     Returns:
         The variant's spec.
     """
+    spec = _variant(params, base)
+    _set_contacts(spec, spec.compile(), params)
+    return spec
+
+
+def build_model(params: ApparatusParams, *, base: mujoco.MjSpec | None = None) -> mujoco.MjModel:
+    """Compile one apparatus variant (`build_spec(...).compile()`, compiled once).
+
+    Args:
+        params: the variant's physical parameters.
+        base: as in `build_spec`.
+
+    Returns:
+        The compiled model.
+    """
+    spec = _variant(params, base)
+    model = spec.compile()
+    _set_contacts(spec, model, params)
+    return model
+
+
+def _variant(params: ApparatusParams, base: mujoco.MjSpec | None) -> mujoco.MjSpec:
+    """The variant's spec but its contact parameters (`_set_contacts`)."""
     spec = load_spec() if base is None else base.copy()
     dt = params.timestep_s
     spec.option.timestep = dt
@@ -95,25 +118,15 @@ def build_spec(params: ApparatusParams, *, base: mujoco.MjSpec | None = None) ->
         radius = spec.geom(f"{name}_tip").size[0]
         finger.inertia = [0.4 * params.finger_mass_kg * radius**2] * 3  # solid sphere
         finger.gravcomp = 1.0 if params.finger_gravcomp else 0.0
-    _set_contacts(spec, params)
     return spec
 
 
-def build_model(params: ApparatusParams, *, base: mujoco.MjSpec | None = None) -> mujoco.MjModel:
-    """Compile one apparatus variant.
-
-    Args:
-        params: the variant's physical parameters.
-        base: as in `build_spec`.
-
-    Returns:
-        The compiled model.
-    """
-    return build_spec(params, base=base).compile()
-
-
-def _set_contacts(spec: mujoco.MjSpec, params: ApparatusParams) -> None:
+def _set_contacts(spec: mujoco.MjSpec, model: mujoco.MjModel, params: ApparatusParams) -> None:
     """Write each finger-pad pair's solref from the stiffness and damping in SI units.
+
+    Written in `spec` and in `model`, compiled from it (for `body_invweight0`
+    at this variant's geometry and masses; the pairs' solref and solimp are
+    copied verbatim by the compiler, so the model is as if compiled after).
 
     With constant impedance d and direct solref (-s, -b), MuJoCo's contact force
     in contact space is f = (s |r| - b r') / ((1 - d) w) - d / (1 - d) a / w,
@@ -122,7 +135,6 @@ def _set_contacts(spec: mujoco.MjSpec, params: ApparatusParams) -> None:
     s = K (1 - d) w and b = B (1 - d) w make f = K |r| - B r' up to the 0.1 %
     inertance term (models/README.md, "Contact model").
     """
-    model = spec.compile()  # for body_invweight0 at this variant's geometry and masses
     d = CONTACT_IMPEDANCE
     for name in FINGER_NAMES:
         w = model.body(f"{name}_finger").invweight0[0] + model.body(f"{name}_pad").invweight0[0]
@@ -132,6 +144,8 @@ def _set_contacts(spec: mujoco.MjSpec, params: ApparatusParams) -> None:
             -params.contact_stiffness_n_per_m * (1.0 - d) * w,
             -params.contact_damping_n_s_per_m * (1.0 - d) * w,
         ]
+        compiled = model.pair(pair.name)
+        compiled.solimp[:], compiled.solref[:] = pair.solimp, pair.solref
 
 
 @dataclasses.dataclass(frozen=True)
