@@ -4,9 +4,10 @@ MuJoCo calls ``mjcb_control(m, d)`` inside every ``mj_step``, after the
 position and velocity stages and before the actuation. `control_function` (a
 numba ``cfunc``) runs there, one simulation at a time, on whichever thread of
 the `mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
-forces, runs that trial's Kalman update, commands and prediction
-(`controllers.kernels`, the same code as the ideal plant's), writes the
-actuator controls, and records the sample. Python then steps a whole block of
+forces, draws that trial's noise from its own generator (`ipms_mj.ziggurat`),
+runs its Kalman update, commands and prediction (`controllers.kernels`, the
+same code as the ideal plant's), writes the actuator controls, and records the
+sample. Python then steps a whole block of
 control periods per `Batch.step` call, and the controller runs on the batch's
 threads, beside the physics, instead of between its calls.
 
