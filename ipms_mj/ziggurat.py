@@ -44,7 +44,7 @@ def addresses(generator: np.random.Generator) -> np.ndarray:
 
 @intrinsic
 def _next_uint64(typingctx, function, state):  # noqa: ARG001 (numba's signature)
-    """uint64_t f(void *state) at address `function`."""
+    """Call the C function uint64_t f(void *state) at address `function`."""
     def codegen(context, builder, signature, args):  # noqa: ARG001
         fnty = ir.FunctionType(ir.IntType(64), [ir.IntType(8).as_pointer()])
         pointer = builder.inttoptr(args[0], fnty.as_pointer())
@@ -54,7 +54,7 @@ def _next_uint64(typingctx, function, state):  # noqa: ARG001 (numba's signature
 
 @intrinsic
 def _next_double(typingctx, function, state):  # noqa: ARG001 (numba's signature)
-    """Double f(void *state) at address `function`."""
+    """Call the C function double f(void *state) at address `function`."""
     def codegen(context, builder, signature, args):  # noqa: ARG001
         fnty = ir.FunctionType(ir.DoubleType(), [ir.IntType(8).as_pointer()])
         pointer = builder.inttoptr(args[0], fnty.as_pointer())

@@ -7,9 +7,9 @@ the `mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
 forces, draws that trial's noise from its own generator (`ipms_mj.ziggurat`),
 runs its Kalman update, commands and prediction (`controllers.kernels`, the
 same code as the ideal plant's), writes the actuator controls, and records the
-sample. Python then steps a whole block of
-control periods per `Batch.step` call, and the controller runs on the batch's
-threads, beside the physics, instead of between its calls.
+sample. Python then steps a whole block of control periods per `Batch.step`
+call, and the controller runs on the batch's threads, beside the physics,
+instead of between its calls.
 
 A simulation is the callback's when its ``userdata`` holds `TAG`; its other
 slots give the address of its batch's `Context` and its trial row. Any other
@@ -369,8 +369,8 @@ def timers_off() -> Iterator[None]:
 
     The Python bindings install a timer (two clock_gettime calls at each of
     MuJoCo's ~15 timer points per step) when they make their first MjData.
-    Nothing here reads ``data.timer``, and the timer costs about a fifth of
-    this model's physics (scripts/bench.py: apparatus_timers_slowdown).
+    Nothing here reads ``data.timer``, and the timer made this model's open
+    loop 1.19 times slower (scripts/bench.py: apparatus_timers_slowdown).
     """
     timer = ctypes.c_void_p.in_dll(_library(), "mjcb_time")
     previous = timer.value
