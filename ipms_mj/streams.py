@@ -6,6 +6,9 @@ noise, so that fixing the shares does not change the noise. Each trial's noise
 generator yields, step after step, three unit normals per agent: process
 noise on [force, rate], then measurement noise (layout (nstep, 3, N)). Drawn
 in blocks, the stream is the same as drawn at once.
+
+Both plants draw them in compiled code with `step_noise`, from the
+generators' own state (`ipms_mj.ziggurat`: numpy's own numbers).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 
+import numba
 import numpy as np
 
 from ipms_mj import ziggurat
@@ -22,6 +26,40 @@ def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.ran
     """(shares generator, noise generator) of trial `trial` of a run seeded `seed`."""
     shares_seq, noise_seq = np.random.SeedSequence(seed, spawn_key=(trial,)).spawn(2)
     return np.random.default_rng(shares_seq), np.random.default_rng(noise_seq)
+
+
+@numba.njit(cache=True, inline="always")
+def step_noise(generator, scale, out):
+    """One step's noise of one trial, from its generator: out (3, N) = [w_force, w_rate, v].
+
+    Draws the step's 3N unit normals n (rows n0, n1, n2, in this order) and
+    scales them: w_force = c00 n0 (N), w_rate = c11 n1 + c10 n0 (N/s),
+    v = sd n2 (N), with scale = (c00, c10, c11, sd) (`Noise.scale`).
+
+    Args:
+      generator: (ziggurat.NADDRESSES,) int64 `ziggurat.addresses` of the generator.
+      scale: (4,) float64.
+      out: (3, N) float64, written.
+    """
+    n = out.shape[1]
+    for j in range(3):
+        for i in range(n):
+            out[j, i] = ziggurat.standard_normal(generator)
+    for i in range(n):
+        out[1, i] = out[1, i] * scale[2] + scale[1] * out[0, i]
+        out[0, i] = out[0, i] * scale[0]
+        out[2, i] = out[2, i] * scale[3]
+
+
+@numba.njit(cache=True)
+def _draw_block(generators, scale, out):
+    """Out (m, 3, ntrial, N): m steps' noise of every trial, each trial's in step order."""
+    m, _, ntrial, n = out.shape
+    step = np.empty((3, n))
+    for t in range(ntrial):
+        for j in range(m):
+            step_noise(generators[t], scale, step)
+            out[j, :, t, :] = step
 
 
 class Noise:
@@ -51,11 +89,13 @@ class Noise:
         self._generators = generators
         self.ntrial = len(generators) if generators is not None else int(ntrial)
         self.nagent = nagent
-        self._chol = np.linalg.cholesky(q_d) if np.any(q_d) else np.zeros((2, 2))
-        self._sd = float(np.sqrt(measurement_var))
+        chol = np.linalg.cholesky(q_d) if np.any(q_d) else np.zeros((2, 2))
+        self.scale = np.array([chol[0, 0], chol[1, 0], chol[1, 1], np.sqrt(measurement_var)])
+        """(c00, c10, c11, sd): w_force = c00 n0, w_rate = c11 n1 + c10 n0, v = sd n2."""
         self._next = 0
-        self._unit: np.ndarray | None = None
-        self._time_major: np.ndarray | None = None
+        self._block: np.ndarray | None = None
+        self._addresses = (None if generators is None
+                           else np.array([ziggurat.addresses(gen) for gen in generators]))
 
     @classmethod
     def zeros(cls, ntrial: int, nagent: int) -> Noise:
@@ -70,36 +110,27 @@ class Noise:
           v (stop - start, ntrial, N): measurement noise, N. Time-major views of
           a buffer that the next call overwrites.
         """
-        m, nt, na = stop - start, self.ntrial, self.nagent
-        unit = self.unit_block(start, stop)
-        if self._generators is None:
-            return np.zeros((m, 2, nt, na)), np.zeros((m, nt, na))
-        if self._time_major is None or self._time_major.shape[0] < m:
-            self._time_major = np.empty((m, 3, nt, na))
-        out = self._time_major[:m]
-        np.copyto(out, unit.transpose(1, 2, 0, 3))  # one strided pass, then contiguous work
-        c00, c10, c11, sd = self.scale
-        out[:, 1] *= c11
-        out[:, 1] += c10 * out[:, 0]  # w_rate = c11 n1 + c10 n0
-        out[:, 0] *= c00  # w_force = c00 n0
-        out[:, 2] *= sd
-        return out[:, :2], out[:, 2]
-
-    @property
-    def scale(self) -> tuple[float, float, float, float]:
-        """(c00, c10, c11, sd): w_force = c00 n0, w_rate = c11 n1 + c10 n0, v = sd n2."""
-        c = self._chol
-        return float(c[0, 0]), float(c[1, 0]), float(c[1, 1]), self._sd
+        if start != self._next:
+            raise ValueError("noise lent to compiled code cannot be drawn here" if self._next < 0
+                             else f"noise blocks must be consecutive: expected start "
+                                  f"{self._next}, got {start}")
+        self._next = stop
+        shape = (stop - start, 3, self.ntrial, self.nagent)
+        if self._block is None or self._block.shape != shape:
+            self._block = np.zeros(shape)
+        if self._generators is not None:
+            with self._locked() as generators:
+                _draw_block(generators, self.scale, self._block)
+        return self._block[:, :2], self._block[:, 2]
 
     @contextlib.contextmanager
     def lent(self) -> Iterator[np.ndarray | None]:
-        """Lend the trials' generators to compiled code that draws the unit normals itself.
+        """Lend the trials' generators to compiled code that draws the noise itself.
 
-        That code draws each trial's normals with `ziggurat.standard_normal`,
-        step after step, in the order of `unit_block` (the same numbers).
-        Meanwhile each generator's lock is held, so no Python code draws from
-        it; afterwards the stream's position is not known here, and
-        `unit_block` refuses to go on.
+        That code draws each trial's noise with `step_noise`, step after step
+        from step 0 (the numbers `block` would give). Meanwhile each
+        generator's lock is held, so no Python code draws from it; afterwards
+        the stream's position is not known here, and `block` refuses to go on.
 
         Yields:
           (ntrial, ziggurat.NADDRESSES) int64 `ziggurat.addresses` of each
@@ -111,27 +142,13 @@ class Noise:
         if self._generators is None:
             yield None
             return
+        with self._locked() as generators:
+            yield generators
+
+    @contextlib.contextmanager
+    def _locked(self) -> Iterator[np.ndarray]:
+        """The generators' addresses, with their locks held."""
         with contextlib.ExitStack() as locks:
             for gen in self._generators:
                 locks.enter_context(gen.bit_generator.lock)
-            yield np.array([ziggurat.addresses(gen) for gen in self._generators])
-
-    def unit_block(self, start: int, stop: int) -> np.ndarray:
-        """The unit normals of steps start..stop-1, trial-major: C-contiguous (ntrial, m, 3, N).
-
-        Noise-free runs get zeros. The next call overwrites it; `scale` turns
-        them into the noise exactly as `block` does.
-        """
-        if start != self._next:
-            raise ValueError("noise lent to compiled code cannot be drawn here" if self._next < 0
-                             else f"noise blocks must be consecutive: expected start "
-                                  f"{self._next}, got {start}")
-        self._next = stop
-        m, nt, na = stop - start, self.ntrial, self.nagent
-        if self._unit is None or self._unit.shape[1] != m:
-            self._unit = np.zeros((nt, m, 3, na))  # each trial's draws, contiguous
-        unit = self._unit
-        if self._generators is not None:
-            for row, gen in enumerate(self._generators):
-                gen.standard_normal(out=unit[row])
-        return unit
+            yield self._addresses

@@ -8,7 +8,7 @@ import numba
 import numpy as np
 import pytest
 
-from ipms_mj import ziggurat
+from ipms_mj import streams, ziggurat
 from ipms_mj.streams import Noise, trial_generators
 
 
@@ -48,26 +48,51 @@ def test_draws_are_numpys_and_advance_the_generator(bit_generator):
     np.testing.assert_array_equal(ours.standard_normal(1000), twin.standard_normal(1000))
 
 
-def test_lent_noise_draws_the_unit_blocks_numbers():
+@numba.njit
+def _draw_steps(generators, scale, out):
+    """out (m, 3, ntrial, N): each trial's noise, step after step, as the apparatus draws it."""
+    for t in range(out.shape[2]):
+        for j in range(out.shape[0]):
+            streams.step_noise(generators[t], scale, out[j, :, t, :])
+
+
+def test_lent_noise_is_the_blocks_noise():
     def noise():
         gens = [trial_generators(3, k)[1] for k in range(4)]
-        return Noise(gens, 4, np.diag([1e-4, 1e-2]), 0.01), gens
+        return Noise(gens, 4, np.array([[1e-4, 3e-4], [3e-4, 1e-2]]), 0.01), gens
 
     lent, gens = noise()
-    out = np.empty((4, 300, 3, 4))
+    out = np.empty((300, 3, 4, 4))
     with lent.lent() as generators:
         assert generators.shape == (4, ziggurat.NADDRESSES)
         assert all(_held_elsewhere(g.bit_generator.lock) for g in gens)  # no Python draws meanwhile
-        _draw(generators, out)
+        _draw_steps(generators, lent.scale, out)
     assert not any(_held_elsewhere(g.bit_generator.lock) for g in gens)
-    np.testing.assert_array_equal(out, noise()[0].unit_block(0, 300))
+    blocks = noise()[0]
+    w, v = blocks.block(0, 100)
+    parts = [np.concatenate([w, v[:, None]], axis=1).copy()]
+    w, v = blocks.block(100, 300)
+    parts.append(np.concatenate([w, v[:, None]], axis=1))
+    np.testing.assert_array_equal(out, np.concatenate(parts))
     with pytest.raises(ValueError, match="lent to compiled code"):
-        lent.unit_block(0, 10)
+        lent.block(0, 10)
+
+
+def test_block_scales_numpys_normals():
+    gen, twin = (trial_generators(3, 0)[1] for _ in range(2))
+    q_d = np.array([[1e-4, 3e-4], [3e-4, 1e-2]])
+    w, v = Noise([gen], 4, q_d, 0.01).block(0, 50)
+    unit = twin.standard_normal((50, 3, 4))  # the trial's stream, step after step
+    c = np.linalg.cholesky(q_d)
+    # the same IEEE products and sums, in the same order: equal to the last bit
+    np.testing.assert_array_equal(w[:, 0, 0], c[0, 0] * unit[:, 0])
+    np.testing.assert_array_equal(w[:, 1, 0], c[1, 1] * unit[:, 1] + c[1, 0] * unit[:, 0])
+    np.testing.assert_array_equal(v[:, 0], 0.1 * unit[:, 2])
 
 
 def test_noise_is_lent_only_from_the_start():
     noise = Noise.zeros(2, 4)
-    noise.unit_block(0, 10)
+    noise.block(0, 10)
     with pytest.raises(ValueError, match="only from step 0, not 10"), noise.lent():
         pass
     with Noise.zeros(2, 4).lent() as generators:

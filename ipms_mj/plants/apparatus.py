@@ -233,14 +233,14 @@ def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.Ap
     params = np.zeros(cb.NPARAMS)
     params[[cb.DT, cb.TIMESTEP, cb.PRELOAD, cb.CONTACT_EPS]] = (
         law.dt_s, model.opt.timestep, config.apparatus.preload_n, CONTACT_EPS_N)
-    params[[cb.C00, cb.C10, cb.C11, cb.SD]] = noise.scale
+    params[cb.C00:cb.SD + 1] = noise.scale
     if sensors.shape != (ntrial, model.nsensordata) or not sensors.flags.c_contiguous:
         raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, nsensordata) "
                            f"array (shape {sensors.shape}, strides {sensors.strides})")
     arrays = {cb.PARAMS: params, cb.GAINS: law.gains, cb.OFFSET: law.task.offset,
               cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare,
               cb.PRIOR: team.prior.transpose(1, 0, 2),
-              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.UNIT_NOISE: np.zeros((ntrial, 3, n)),
+              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.NOISE: np.zeros((ntrial, 3, n)),
               cb.SENSORS: sensors,
               cb.PAD_ADR: ids.pad_force_adr, cb.ACT_ID: ids.actuator_id,
               cb.NEXT_K: np.zeros(ntrial, dtype=np.int64),

@@ -43,7 +43,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from controllers import kernels
-from ipms_mj import ziggurat
+from ipms_mj import streams, ziggurat
 from ipms_mj.plants import mjcf, mjlayout
 
 TAG = 5.0e299 + 271828.0
@@ -54,11 +54,11 @@ USERDATA_SLOTS = mjcf.USERDATA_SLOTS
 
 # Context slots: int64 values, then addresses of C-contiguous arrays; per-trial arrays are
 # trial-major (ntrial, ...), records (ntrial, nstep, ...). GENERATORS: (ntrial,
-# ziggurat.NADDRESSES) each trial's noise generator (`streams.Noise.lent`); UNIT_NOISE:
-# (ntrial, 3, N) the unit normals of each trial's current sample, drawn there when NOISY.
+# ziggurat.NADDRESSES) each trial's noise generator (`streams.Noise.lent`); NOISE:
+# (ntrial, 3, N) each trial's current sample's noise [w_force, w_rate, v], drawn when NOISY.
 (NSTEP, NTRIAL, NAGENT, NQ, NU, NSENSORDATA, NSUB, FIRST_K, BLOCK_START, BLOCK_LEN,
  CURRENT_SENSORS, BEAM_ADR, MAX_LOST, NOISY, PARAMS, GAINS, OFFSET, MATRIX, BIAS, TARE, PRIOR,
- COMMAND, GENERATORS, UNIT_NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP,
+ COMMAND, GENERATORS, NOISE, SENSORS, PAD_ADR, ACT_ID, NEXT_K, LAST_CONTACT, FAIL_STEP,
  FAIL_CAUSE, MEASURED, ESTIMATE, U, A_TASK, U_PERP, CONTACT, FORCE, COMMAND_REC, BEAM, QPOS_REC,
  ACCELERATION_STAGE, CONTEXT_LEN) = range(43)
 # PARAMS entries (float64)
@@ -239,13 +239,11 @@ def _sample(m, d, ctx, t, k):
     tare = _f64s(ctx, TARE, t * n, n)
     prior = _f64s(ctx, PRIOR, t * 2 * n, (2, 1, n))
     command = _f64s(ctx, COMMAND, t * 2 * n, (2, 1, n))
-    noise = _f64s(ctx, UNIT_NOISE, t * 3 * n, (3, n))
-    if ctx[NOISY]:  # this sample's 3N unit normals, in the order of Noise.unit_block
+    noise = _f64s(ctx, NOISE, t * 3 * n, (3, n))
+    if ctx[NOISY]:  # this sample's [w_force, w_rate, v], drawn as the ideal plant draws them
         generator = numba.carray(_i64_ptr(ctx[GENERATORS] + 8 * ziggurat.NADDRESSES * t),
                                  ziggurat.NADDRESSES)
-        for j in range(3):
-            for i in range(n):
-                noise[j, i] = ziggurat.standard_normal(generator)
+        streams.step_noise(generator, params[C00:SD + 1], noise)
     sample = t * nstep + k
     measured = _f64s(ctx, MEASURED, sample * n, (1, n))
     estimate = _f64s(ctx, ESTIMATE, sample * 2 * n, (2, 1, n))
@@ -255,17 +253,17 @@ def _sample(m, d, ctx, t, k):
 
     contact = _record(d, ctx, t, k, _sensors(m, d, ctx, t, k), command)
     force = _f64s(ctx, FORCE, sample * n, n)
-    for i in range(n):  # the unit normals scaled as streams.Noise does
+    for i in range(n):
         force[i] = contact[0, i] - tare[i]
-        measured[0, i] = force[i] + noise[2, i] * params[SD]
+        measured[0, i] = force[i] + noise[2, i]
     dt = params[DT]
     kernels.update_and_command_trial(0, measured, prior, gains[k, 0], gains[k, 1], matrix, bias,
                                      offset[k], estimate, u, a_task, u_perp)
     kernels.propagate_trial(0, estimate, u, dt, prior)
     kernels.propagate_trial(0, command, u, dt, command)
     for i in range(n):
-        command[0, 0, i] += noise[0, i] * params[C00]
-        command[1, 0, i] += noise[1, i] * params[C11] + params[C10] * noise[0, i]
+        command[0, 0, i] += noise[0, i]
+        command[1, 0, i] += noise[1, i]
     failed = _check(ctx, t, k, contact, measured, command, params[CONTACT_EPS])
     if k + 1 < nstep and not failed:
         act = numba.carray(_i64_ptr(ctx[ACT_ID]), n)
