@@ -14,8 +14,9 @@ the allocator reuses it afterwards). JSON keys are stable:
   outliers dropped, step fit 0-2 s, s.
 - analysis_over_ideal_batch: their ratio (the analysis must stay well below
   the simulation).
-- noise_draw_s: merely drawing the same noise with the same per-trial
-  generators, block by block as the batch does, s.
+- noise_draw_s: merely drawing the same unit normals with the same per-trial
+  generators, block by block, with numpy's `Generator.standard_normal`, s
+  (the batch draws the same numbers in compiled code, `streams.step_noise`).
 - ideal_over_noise: ideal_batch_s / noise_draw_s (target <= 3).
 - batch_cli_s, batch_cli_rrd_s: ``ipms-mj batch`` of that batch run
   in-process through `ipms_mj.cli.main` (simulation, trials.npz, run.json and
