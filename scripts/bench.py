@@ -40,6 +40,9 @@ the allocator reuses it afterwards). JSON keys are stable:
   over the physics alone driven by the closed loop's own actuator commands
   (replayed by a minimal control callback, same call pattern). It bounds what
   the ratio above can reach: the solver works harder when the forces move.
+- apparatus_closed_over_replay: the closed loop over that replay (median
+  over the same pairs): the same physics with and without the controller,
+  noise and recording, so what they alone cost.
 - apparatus_timers_slowdown: the open loop with the profiling timers that
   the MuJoCo Python bindings install by default, over the same without
   (median over the same pairs): what `callback.timers_off` saves.
@@ -223,6 +226,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
            "apparatus_closed_over_open_min": float(ratios.min()),
            "apparatus_closed_over_open_max": float(ratios.max()),
            "apparatus_replay_over_open": float(np.median(times[:, 0] / times[:, 2])),
+           "apparatus_closed_over_replay": float(np.median(times[:, 2] / times[:, 1])),
            "apparatus_timers_slowdown": float(np.median(times[:, 3] / times[:, 0]))}
     if full_size:
         start = time.perf_counter()
