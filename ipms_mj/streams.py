@@ -14,12 +14,13 @@ generators' own state (`ipms_mj.ziggurat`: numpy's own numbers).
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Iterator
 
 import numba
 import numpy as np
 
-from ipms_mj import ziggurat
+from ipms_mj import jitcache, ziggurat
 
 
 def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -60,6 +61,23 @@ def _draw_block(generators, scale, out):
         for j in range(m):
             step_noise(generators[t], scale, step)
             out[j, :, t, :] = step
+
+
+_BUILD = (jitcache.fingerprint(ziggurat),)
+"""The source of the compiled code `_draw_block` inlines from another module."""
+
+
+@numba.njit(cache=True)
+def _built_with():
+    """`_BUILD` as it was when the cached `_draw_block` was compiled."""
+    return _BUILD
+
+
+@functools.cache
+def _fresh_draw_block():
+    """`_draw_block`, recompiled if its cache holds code of another `ziggurat` (`jitcache`)."""
+    jitcache.refresh(_built_with, _BUILD, _draw_block)
+    return _draw_block
 
 
 class Noise:
@@ -120,7 +138,7 @@ class Noise:
             self._block = np.zeros(shape)
         if self._generators is not None:
             with self._locked() as generators:
-                _draw_block(generators, self.scale, self._block)
+                _fresh_draw_block()(generators, self.scale, self._block)
         return self._block[:, :2], self._block[:, 2]
 
     @contextlib.contextmanager

@@ -43,7 +43,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from controllers import kernels
-from ipms_mj import streams, ziggurat
+from ipms_mj import jitcache, streams, ziggurat
 from ipms_mj.plants import mjcf, mjlayout
 
 TAG = 5.0e299 + 271828.0
@@ -325,26 +325,32 @@ class Context:
         self.slots[slot] = array.ctypes.data
 
 
-_LAYOUT = (_TIME, _FLG_RNEPOST, _QPOS, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA)
+_BUILD = (_TIME, _FLG_RNEPOST, _QPOS, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA,
+          jitcache.fingerprint(kernels, streams, ziggurat))
+"""What the compiled callback bakes in: the struct offsets it reads, and the
+sources of the modules whose compiled code it inlines."""
 
 
 @numba.njit(cache=True)
-def _compiled_layout():
-    """The offsets the cached compiled code was built with."""
-    return (_TIME, _FLG_RNEPOST, _QPOS, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA)
+def _built_with():
+    """`_BUILD` as it was when the cached compiled code was built."""
+    return _BUILD
 
 
 @functools.cache
 def control_function() -> ctypes._CFuncPtr:
     """The callback as a C function, for `mujoco.set_mjcb_control` (compiled on first use).
 
-    numba caches the compiled code on disk; code cached under a MuJoCo with
-    other struct offsets (which numba's cache does not notice) is recompiled.
+    numba caches the compiled code on disk. Code cached under a MuJoCo with
+    other struct offsets, or before the modules it inlines changed (neither of
+    which numba's cache notices), is recompiled and replaces the cache
+    (`ipms_mj.jitcache`).
     """
     signature = types.void(types.voidptr, types.voidptr)
     compiled = numba.cfunc(signature, cache=True)(_control)
-    if tuple(_compiled_layout()) != _LAYOUT:
-        compiled = numba.cfunc(signature)(_control)
+    if jitcache.refresh(_built_with, _BUILD):
+        compiled._cache.flush()  # numba's CFunc has no recompile()
+        compiled.compile()
     return ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(compiled.address)
 
 
