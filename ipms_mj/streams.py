@@ -54,7 +54,7 @@ def step_noise(generator, scale, out):
 
 @numba.njit(cache=True)
 def _draw_block(generators, scale, out):
-    """Out (m, 3, ntrial, N): m steps' noise of every trial, each trial's in step order."""
+    """Fill out (m, 3, ntrial, N) with m steps' noise of every trial, each trial's in step order."""
     m, _, ntrial, n = out.shape
     step = np.empty((3, n))
     for t in range(ntrial):
