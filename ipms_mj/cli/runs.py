@@ -7,8 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import write_json
@@ -27,6 +25,7 @@ from ipms_mj.cli.common import (
     run_args,
     write_recording,
 )
+from ipms_mj.compare.checks import check_analysis_settings
 from ipms_mj.runner import Plant, run
 from ipms_mj.trials import Trials
 
@@ -60,27 +59,6 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
     batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
                        help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
     run_args(batch, default_out="runs/batch")
-
-
-def _check_analysis_settings(cfg: config_mod.Config) -> None:
-    """Fail before simulating unless the config's analyses can run on its trials.
-
-    The windows must fit in the trial and the filter's cut-off below the
-    Nyquist rate; ``summary.json`` is written after the simulation.
-    """
-    t = np.arange(cfg.trial.nstep) * cfg.trial.dt_s
-    for key in ("steady_s", "transient_s"):
-        try:
-            analysis.window_slice(t, getattr(cfg.analysis, key), name=f"analysis.{key}")
-        except analysis.AnalysisError as err:
-            raise InputError(f"{err} ({SUMMARY_NAME} analyses trials of trial.duration_s = "
-                             f"{cfg.trial.duration_s:g} s; set the window with --set "
-                             f"analysis.{key}=[START,END])") from None
-    if cfg.analysis.filter_hz:
-        try:
-            analysis.butterworth_sos(cfg.trial.control_rate_hz, cutoff_hz=cfg.analysis.filter_hz)
-        except analysis.AnalysisError as err:
-            raise InputError(f"analysis.filter_hz: {err} (0 turns the filter off)") from None
 
 
 def write_summary(out: Path, trials: Trials, cfg: config_mod.Config, *,
@@ -160,7 +138,7 @@ def _exit_status(trials: Trials) -> int:
 def simulate(args: argparse.Namespace) -> int:
     """Run ``simulate``: one trial, its files, summary and recording."""
     cfg = resolve_config(args)
-    _check_analysis_settings(cfg)
+    check_analysis_settings(cfg)  # summary.json is written after the simulation
     out = prepare_out(args.out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     trials, wall_s = _run(cfg, args, 1, 1)
@@ -174,7 +152,7 @@ def simulate(args: argparse.Namespace) -> int:
 def batch(args: argparse.Namespace) -> int:
     """Run ``batch``: many trials, their files, summary and optional recording."""
     cfg = resolve_config(args)
-    _check_analysis_settings(cfg)
+    check_analysis_settings(cfg)  # summary.json is written after the simulation
     rrd_ids = _rrd_trial_ids(args)
     out = prepare_out(args.out)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
