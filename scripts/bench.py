@@ -179,14 +179,17 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     nsub, nstep = apparatus.substeps(short), short.trial.nstep
     physics_steps = ntrial * nsub * (nstep - 1)
 
-    def open_loop(timers: bool = False):
+    def fresh_batch() -> mujoco.batch.Batch:
         batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
         batch.bind("sensordata")
         batch.reset(keyframe=model.key("home").id)
+        return batch
+
+    def open_loop(timers: bool = False):
+        batch = fresh_batch()
         batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
         with contextlib.nullcontext() if timers else cb.timers_off():
-            for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-                batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
+            _step_blocks(batch, nstep, nsub)
 
     def closed_loop():
         return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
@@ -197,9 +200,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     commands += short.apparatus.preload_n
 
     def replay():
-        batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
-        batch.bind("sensordata")
-        batch.reset(keyframe=model.key("home").id)
+        batch = fresh_batch()
         qpos = batch.bind("qpos")
         qpos[:, :] = closed.qpos[:, 0]  # the closed loop's start (fingers at the preload)
         _replay(batch, commands, nsub)
@@ -267,10 +268,15 @@ def _replay(batch: mujoco.batch.Batch, commands: np.ndarray, nsub: int) -> None:
     mujoco.set_mjcb_control(pointer)
     try:
         with cb.timers_off():
-            for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-                batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
+            _step_blocks(batch, nstep, nsub)
     finally:
         mujoco.set_mjcb_control(previous)
+
+
+def _step_blocks(batch: mujoco.batch.Batch, nstep: int, nsub: int) -> None:
+    """Step `batch` through nstep - 1 control periods, one `Batch.step` per block (as the loop)."""
+    for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
+        batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
 
 def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, float]:
