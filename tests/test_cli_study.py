@@ -20,8 +20,8 @@ def test_compare_writes_json_markdown_and_figures(tmp_path, capsys):
     assert cli.main(["compare", "--trials", "2", "--out", str(out), "--no-rrd", *SHORT]) == 0
     data = json.loads((out / "compare.json").read_text())
     assert {"ideal", "apparatus", "between_plants", "config", "seed", "n_trials"} <= set(data)
-    # Default apparatus: the plants differ, but by less than 1 % of the sensor
-    # noise sd (0.015 N; ~0.005 N measured for the team average).
+    # Default apparatus: the plants differ, but by less than one sd of the
+    # sensor noise (0.015 N); ~0.005 N was measured for the team average.
     assert 0 < data["between_plants"]["whole"]["rmse_team_n"] < 0.015
     for name in ("compare.md", "team_average.png", "fingers.png", "between_plants.png",
                  "synergy.png"):
