@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from ipms_mj.analysis import AnalysisError, summarize
+from ipms_mj.analysis import AnalysisError, summarize, summarize_chunks
 from ipms_mj.config import AnalysisConfig, Config
 from ipms_mj.trials import Trials
 
@@ -20,6 +20,17 @@ STEP_WINDOW_S = (0.0, 2.0)
 def step_window(t: np.ndarray) -> tuple[float, float]:
     """`STEP_WINDOW_S` clipped to the record `t` (nstep,), s."""
     return max(STEP_WINDOW_S[0], float(t[0])), min(STEP_WINDOW_S[1], float(t[-1]))
+
+
+def _settings(t: np.ndarray, settings: AnalysisConfig, target_force_n: float,
+              agent_names: Sequence[str], jacobian: np.ndarray | None) -> dict:
+    """`analysis.summarize`'s keyword arguments for an ``analysis`` config section."""
+    return {"target_force_n": target_force_n, "steady": settings.steady_s,
+            "transient": settings.transient_s, "team_output": settings.team_output.value,
+            "jacobian": jacobian, "filter_hz": settings.filter_hz or None,
+            "drop_outliers": settings.drop_outliers,
+            "outlier_threshold_n": settings.outlier_force_n, "step_window": step_window(t),
+            "agent_names": agent_names}
 
 
 def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *,
@@ -39,12 +50,56 @@ def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *
     Returns:
       The summary (schema keys and extras), JSON-ready.
     """
-    return summarize(
-        t, force, target_force_n=target_force_n, steady=settings.steady_s,
-        transient=settings.transient_s, team_output=settings.team_output.value,
-        jacobian=jacobian, filter_hz=settings.filter_hz or None,
-        drop_outliers=settings.drop_outliers, outlier_threshold_n=settings.outlier_force_n,
-        step_window=step_window(t), trial_ids=trial_ids, agent_names=agent_names)
+    return summarize(t, force, trial_ids=trial_ids,
+                     **_settings(t, settings, target_force_n, agent_names, jacobian))
+
+
+def summarize_trial_chunks(t: np.ndarray,
+                           chunks: Iterable[tuple[Sequence[int], np.ndarray, np.ndarray]],
+                           config: Config, *, agent_names: Sequence[str],
+                           jacobian: np.ndarray | None = None) -> dict:
+    """The ``summary.json`` dict of a batch read a chunk of trials at a time.
+
+    One pass over `chunks`, one chunk in memory at a time
+    (`ipms_mj.analysis.summarize_chunks`); the result does not depend on the
+    chunking. Failed trials are left out, their ids under `FAILED_KEY`.
+
+    Args:
+      t: (nstep,) sample times, s.
+      chunks: (trial_ids (k,), force (k, nstep, nagent) in N, failed (k,) bool)
+        triples, in trial order.
+      config: the batch's configuration (``analysis`` section and
+        ``task.target_force_n``).
+      agent_names: (nagent,) finger names.
+      jacobian: (m, nagent) task Jacobian; None for total force.
+
+    Returns:
+      The `ipms_mj.analysis.summarize` dict (schema keys and extras) plus `FAILED_KEY`.
+
+    Raises:
+      AnalysisError: if the analyses cannot run, e.g. every trial failed.
+    """
+    failed_ids: list[int] = []
+    seen = [0]
+
+    def kept() -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        for trial_ids, force, failed_in in chunks:
+            ids, failed = np.asarray(trial_ids), np.asarray(failed_in, dtype=bool)
+            seen[0] += len(ids)
+            failed_ids.extend(int(k) for k in ids[failed])
+            if failed.all():
+                continue
+            yield (ids, force) if not failed.any() else (ids[~failed], force[~failed])
+
+    settings = _settings(t, config.analysis, config.task.target_force_n, agent_names, jacobian)
+    try:
+        summary = summarize_chunks(t, kept(), **settings)
+    except AnalysisError as err:
+        if seen[0] and len(failed_ids) == seen[0]:
+            raise AnalysisError(f"all {seen[0]} trials failed") from err
+        raise
+    summary[FAILED_KEY] = failed_ids
+    return summary
 
 
 def summarize_trials(trials: Trials, config: Config) -> dict:
@@ -62,12 +117,5 @@ def summarize_trials(trials: Trials, config: Config) -> dict:
     Raises:
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
     """
-    kept = np.flatnonzero(~trials.failed)
-    if not len(kept):
-        raise AnalysisError(f"all {trials.ntrial} trials failed")
-    force = trials.force if len(kept) == trials.ntrial else trials.force[kept]
-    summary = summarize_with(trials.t, force, config.analysis,
-                             target_force_n=config.task.target_force_n,
-                             trial_ids=trials.trial_index[kept], agent_names=trials.agent_names)
-    summary[FAILED_KEY] = [int(k) for k in trials.trial_index[trials.failed]]
-    return summary
+    return summarize_trial_chunks(trials.t, [(trials.trial_index, trials.force, trials.failed)],
+                                  config, agent_names=trials.agent_names)

@@ -36,8 +36,9 @@ def test_schema_keys_and_json():
     summary = summarize(t, force, target_force_n=5.0, **WINDOWS)
     assert list(summary)[:len(SCHEMA_KEYS)] == list(SCHEMA_KEYS)
     assert set(summary["rmse"]) == {"mean", "se", "per_trial"}
-    assert set(summary["pca"]) == {"explained_variance_pct", "angle_deg"}
-    assert set(summary["ucm"]) == {"across_trials", "pooled"}
+    assert set(summary["pca"]) == {"explained_variance_pct", "angle_deg", "trial_means"}
+    assert set(summary["pca"]["trial_means"]) == {"explained_variance_pct", "angle_deg"}
+    assert set(summary["ucm"]) == {"across_trials", "pooled", "trial_means"}
     for mode in summary["ucm"].values():
         assert set(mode) == {"v_ucm", "v_ort", "v_tot", "dv", "dvz"}
     assert set(summary["step_fit"]) == {"zeta", "omega_n"}

@@ -22,9 +22,10 @@ STEADY_S, TRANSIENT_S, STEP_S = (2.0, 3.0), (0.5, 2.0), (0.0, 2.0)
 SCHEMA = {
     "n_trials": None,
     "rmse": {"mean": None, "se": None, "per_trial": None},
-    "pca": {"explained_variance_pct": None, "angle_deg": None},
+    "pca": {"explained_variance_pct": None, "angle_deg": None,
+            "trial_means": {"explained_variance_pct": None, "angle_deg": None}},
     "ucm": {mode: dict.fromkeys(("v_ucm", "v_ort", "v_tot", "dv", "dvz"))
-            for mode in ("across_trials", "pooled")},
+            for mode in ("across_trials", "pooled", "trial_means")},
     "step_fit": {"zeta": {"mean": None, "sd": None}, "omega_n": {"mean": None, "sd": None}},
     "estimates": {"c_m": None, "r": None},
 }

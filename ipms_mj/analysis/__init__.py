@@ -19,6 +19,7 @@ from ipms_mj.analysis.errors import AnalysisError
 from ipms_mj.analysis.estimators import estimate_c_m, estimate_r, estimate_share_covariance
 from ipms_mj.analysis.outliers import Outliers, find_outliers
 from ipms_mj.analysis.pca import PCAResult, pca, pca_from_covariance
+from ipms_mj.analysis.report import format_report
 from ipms_mj.analysis.rmse import TeamOutput, mean_and_se, rmse_per_trial
 from ipms_mj.analysis.signals import (
     CutoffConvention,
@@ -29,7 +30,7 @@ from ipms_mj.analysis.signals import (
     zero_phase_gain,
 )
 from ipms_mj.analysis.stepfit import StepFit, fit_step, step_response
-from ipms_mj.analysis.summary import SCHEMA_KEYS, format_report, summarize
+from ipms_mj.analysis.summary import SCHEMA_KEYS, summarize, summarize_chunks
 from ipms_mj.analysis.ucm import (
     Subspaces,
     UCMResult,
@@ -76,6 +77,7 @@ __all__ = [
     "step_response",
     "subspaces",
     "summarize",
+    "summarize_chunks",
     "synergy_index",
     "trial_means",
     "ucm_across_trials",

@@ -57,8 +57,23 @@ def estimate_share_covariance(x: np.ndarray) -> np.ndarray:
       AnalysisError: with fewer than 2 trials, or a trial whose total mean
         force is not positive.
     """
-    check_min_trials(x.shape[0], 2, "the share covariance")
-    mean_n = trial_means(x)
+    return share_covariance(trial_means(x))
+
+
+def share_covariance(mean_n: np.ndarray) -> np.ndarray:
+    """`estimate_share_covariance` from each trial's mean force.
+
+    Args:
+      mean_n: (ntrial, nagent) each trial's mean force over the steady window, N.
+
+    Returns:
+      (nagent, nagent) covariance of the shares, unitless.
+
+    Raises:
+      AnalysisError: with fewer than 2 trials, or a trial whose total mean
+        force is not positive.
+    """
+    check_min_trials(mean_n.shape[0], 2, "the share covariance")
     total = mean_n.sum(axis=1, keepdims=True)
     if not (total > 0).all():
         k = int(np.flatnonzero(total[:, 0] <= 0)[0])

@@ -51,6 +51,11 @@ class Subspaces:
         return self.ucm.shape[1]
 
     @property
+    def basis(self) -> np.ndarray:
+        """(nagent, nagent) orthonormal basis, the UCM's directions, then ORT's."""
+        return np.hstack([self.ucm, self.ort])
+
+    @property
     def dv_bounds(self) -> tuple[float, float]:
         """(lower, upper) = (-N / n_ort, N / n_ucm): dV with all variance in ORT, in UCM."""
         return -self.nagent / self.n_ort, self.nagent / self.n_ucm
@@ -192,15 +197,31 @@ def ucm_across_trials(x: np.ndarray, sub: Subspaces) -> tuple[UCMResult, UCMSeri
     """
     _check_width(x.shape, sub, "forces")
     check_min_trials(x.shape[0], 2, "the across-trials UCM analysis")
-    basis = np.hstack([sub.ucm, sub.ort])  # (N, N): UCM then ORT directions
     chunks, _ = deviation_chunks(x, Deviations.ACROSS_TRIALS)
     per_direction = np.zeros((x.shape[1], sub.nagent))  # sum_k (b . dev[k, j])^2
     for dev in chunks:
-        coords = dev @ basis
+        coords = dev @ sub.basis
         per_direction += np.einsum("kjb,kjb->jb", coords, coords)
-    per_direction /= x.shape[0] - 1
-    v_ucm = per_direction[:, :sub.n_ucm].sum(axis=1)
-    v_ort = per_direction[:, sub.n_ucm:].sum(axis=1)
+    return ucm_from_direction_variances(per_direction / (x.shape[0] - 1), sub)
+
+
+def ucm_from_direction_variances(variances: np.ndarray,
+                                 sub: Subspaces) -> tuple[UCMResult, UCMSeries]:
+    """Across-trials UCM result and series from per-sample variances along the basis.
+
+    Args:
+      variances: (nstep, nagent) across-trial variance at each sample of the
+        coordinates along [UCM basis, ORT basis] (in that order), N^2.
+      sub: the task's subspaces.
+
+    Returns:
+      The window's result (from the means over samples) and the per-sample series.
+
+    Raises:
+      AnalysisError: if there is no variance.
+    """
+    v_ucm = variances[:, :sub.n_ucm].sum(axis=1)
+    v_ort = variances[:, sub.n_ucm:].sum(axis=1)
     series = UCMSeries(v_ucm=v_ucm, v_ort=v_ort, v_tot=v_ucm + v_ort,
                        dv=synergy_index(v_ucm, v_ort, sub))
     return _result(v_ucm.mean(), v_ort.mean(), sub), series
