@@ -105,14 +105,16 @@ def _initial_guess(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Best (g, zeta, omega_n) per trial on a coarse grid, the gain in closed form.
 
     For a fixed s, min_g |y - g s|^2 gives g = <y, s> / <s, s> and residual
-    |y|^2 - <y, s>^2 / <s, s>, so the whole grid is one matrix product.
+    |y|^2 - <y, s>^2 / <s, s>, so the whole grid is one matrix-vector product
+    per trial (per trial, so that a trial's start, and hence its fit, does not
+    depend on which trials share the call: a matrix product's rounding can).
 
     Returns:
       (ntrial, 3) starting points.
     """
     zeta, omega_n = (g.reshape(-1, 1) for g in np.meshgrid(_GRID_ZETA, _GRID_OMEGA_N_RAD_S))
     basis = step_response(t, zeta, omega_n)  # (ngrid, nsample)
-    ys = y @ basis.T  # (ntrial, ngrid)
+    ys = np.stack([basis @ y_k for y_k in y])  # (ntrial, ngrid)
     ss = np.einsum("gs,gs->g", basis, basis)
     best = np.argmax(ys**2 / ss, axis=1)
     gain = ys[np.arange(len(y)), best] / ss[best]
