@@ -80,12 +80,13 @@ def summarize_trial_chunks(t: np.ndarray,
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
     """
     failed_ids: list[int] = []
-    seen = [0]
+    seen = 0
 
     def kept() -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        nonlocal seen
         for trial_ids, force, failed_in in chunks:
             ids, failed = np.asarray(trial_ids), np.asarray(failed_in, dtype=bool)
-            seen[0] += len(ids)
+            seen += len(ids)
             failed_ids.extend(int(k) for k in ids[failed])
             if failed.all():
                 continue
@@ -95,8 +96,8 @@ def summarize_trial_chunks(t: np.ndarray,
     try:
         summary = summarize_chunks(t, kept(), **settings)
     except AnalysisError as err:
-        if seen[0] and len(failed_ids) == seen[0]:
-            raise AnalysisError(f"all {seen[0]} trials failed") from err
+        if seen and len(failed_ids) == seen:
+            raise AnalysisError(f"all {seen} trials failed") from err
         raise
     summary[FAILED_KEY] = failed_ids
     return summary
