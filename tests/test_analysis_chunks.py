@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pytest
 from conftest import make_config
@@ -69,6 +71,25 @@ def test_chunks_give_the_summary_of_the_whole(settings, size):
     whole = summarize(t, force, trial_ids=ids, **kwargs)
     chunked = summarize_chunks(t, _chunks(force, ids, size), **kwargs)
     _assert_same(chunked, whole)
+
+
+def test_a_chunk_is_not_kept_once_the_next_but_one_is_read():
+    # One pass with memory O(chunk): when chunk i is produced, the consumer may still hold
+    # chunk i - 1 (its loop variable), but nothing may hold chunk i - 2 or its filtered copy.
+    t, force = _batch()
+    alive = []
+
+    def chunks():
+        for first in range(0, 20, 4):
+            if len(alive) >= 2:
+                assert alive[-2]() is None, f"chunk {len(alive) - 2} still referenced"
+            part = force[first:first + 4].copy()
+            alive.append(weakref.ref(part))
+            yield list(range(first, first + 4)), part
+            del part
+
+    chunked = summarize_chunks(t, chunks(), target_force_n=5.0, series=True, **WINDOWS)
+    assert len(alive) == 5 and chunked["n_trials"] == 20
 
 
 def test_bad_chunks_error():

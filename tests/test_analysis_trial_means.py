@@ -89,7 +89,7 @@ def test_trial_means_estimate_the_covariance_of_sampled_offsets():
     # covariance SIGMA + (0.3^2 / T) I exactly. A sample covariance with K - 1 dof has
     # SD(b'Sb) = b'Cb sqrt(2 / (K - 1)) for unit b (Wishart), 5.0 % for K = 800; the totals
     # V_UCM (3 directions) are tighter. Bound: 4 SD = 20 % (seeded, so never flaky; a
-    # wrong dof or a per-sample estimator is off by far more: V_ORT per sample is ~45x).
+    # per-sample estimator is off by far more: here its V_ORT is ~40x; seed 5 lands 1.2 SD low).
     rng = np.random.default_rng(5)
     k, noise_sd = 800, 0.3
     offsets = rng.multivariate_normal(np.zeros(N), SIGMA, size=k)
