@@ -136,7 +136,7 @@ class Accumulator:
 
     def _add_across(self, steady: np.ndarray) -> None:
         """Welford's update of the across-trial scatter at each sample, one trial at a time."""
-        count = len(self.ids) - len(steady)
+        count = len(self.ids) - len(steady)  # trials taken in before this chunk
         for x in steady:
             count += 1
             delta = x - self._across_mean
