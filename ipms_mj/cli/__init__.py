@@ -9,8 +9,8 @@ of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
 Exit status: 0 success; 2 bad input, reported in one line before any long
 work (nothing was simulated or analysed); 3 the run finished but some trials
 failed (their messages are printed and stored in ``run.json``; the other
-trials' results are written); 130 interrupted (Ctrl-C): every file written
-is complete, none half-written.
+trials' results are written); 130 interrupted (Ctrl-C), 143 terminated
+(SIGTERM): every file written is complete, none half-written.
 """
 
 from __future__ import annotations
@@ -20,13 +20,14 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ipms_mj import analysis
+from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
 from ipms_mj.cli import analyze, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     SUMMARY_NAME,
@@ -34,9 +35,11 @@ from ipms_mj.cli.common import (
     config_args,
     resolve_config,
 )
+from ipms_mj.entry import stopped
+from ipms_mj.shares import SharesError
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TRIALS_FAILED", "FAILED_KEY",
-           "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED", "EXIT_TRIALS_FAILED",
+           "FAILED_KEY", "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ipms-mj",
         description="Inter-personal motor synergy: the collaboration control model on ideal "
                     "double integrators and on a MuJoCo seesaw apparatus.")
+    parser.add_argument("--version", action="version", version=provenance.version_string())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     cfg = sub.add_parser("config", help="show the resolved configuration",
@@ -70,18 +74,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ipms-mj`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for run.json
     try:
         if args.command == "config":
             sys.stdout.write(resolve_config(args).to_toml())
             return 0
         return _COMMANDS[args.command](args)
-    except (InputError, config_mod.ConfigError, analysis.AnalysisError) as err:
+    except (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError) as err:
         print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except KeyboardInterrupt:
-        print(f"\nipms-mj {args.command}: interrupted; files already written are complete, "
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM under the console script
+        what, code = stopped(err)
+        print(f"\nipms-mj {args.command}: {what}; files already written are complete, "
               "none is half-written (a sweep resumes with --resume)", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return code

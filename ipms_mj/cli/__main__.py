@@ -1,7 +1,7 @@
-"""``python -m ipms_mj.cli``."""
+"""``python -m ipms_mj.cli``: the console script, signals handled as `ipms_mj.entry` does."""
 
 import sys
 
-from ipms_mj.cli import main
+from ipms_mj.entry import main
 
 sys.exit(main())

@@ -15,6 +15,7 @@ import mujoco
 from ipms_mj import config as config_mod
 from ipms_mj import presets
 from ipms_mj.apparatus_params import Condition
+from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
 from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
@@ -23,7 +24,6 @@ EXIT_BAD_INPUT = 2
 
 
 EXIT_TRIALS_FAILED = 3
-EXIT_INTERRUPTED = 130
 
 
 RECORDING_NAME = "recording.rrd"
@@ -81,8 +81,8 @@ def positive_float(text: str) -> float:
 def config_args(parser: argparse.ArgumentParser) -> None:
     """Add --preset, --config, --set and --condition."""
     group = parser.add_argument_group("configuration (applied in this order)")
-    group.add_argument("--preset", default=presets.DEFAULT_PRESET, choices=list(presets.PRESETS),
-                       help="named parameter set (default: %(default)s)")
+    group.add_argument("--preset", choices=list(presets.PRESETS),
+                       help=f"named parameter set (default: {presets.DEFAULT_PRESET})")
     group.add_argument("--config", type=Path, metavar="FILE",
                        help="TOML file of overrides (as printed by 'config show')")
     group.add_argument("--set", dest="assignments", action="append", nargs="+", default=[],
@@ -95,8 +95,8 @@ def config_args(parser: argparse.ArgumentParser) -> None:
 
 
 def resolve_config(args: argparse.Namespace) -> config_mod.Config:
-    """Preset, then --config file, then --set, then --condition, validated."""
-    cfg = presets.preset(args.preset)
+    """Preset (default: paper), then --config file, then --set, then --condition, validated."""
+    cfg = presets.preset(args.preset or presets.DEFAULT_PRESET)
     if args.config is not None:
         cfg = config_mod.load(args.config, cfg)
     assignments = [item for group in args.assignments for item in group]
@@ -150,6 +150,11 @@ class Progress:
             sys.stderr.write("\n")
         sys.stderr.flush()
 
+    def finish(self) -> None:
+        """Complete the bar (the work it counted on was skipped or is done)."""
+        if self.done < self.total:
+            self(self.total - self.done)
+
 
 def prepare_out(path: Path) -> Path:
     """Create the output directory `path`, or fail naming --out."""
@@ -189,11 +194,14 @@ def scene(trials: Trials, config: config_mod.Config) -> dict:
 
 
 def write_recording(path: Path, trials: Trials, config: config_mod.Config,
-            trial_ids: Sequence[int]) -> None:
-    """Write the recording of `trial_ids` (values of `Trials.trial_index`) to `path`."""
+            trial_ids: Sequence[int], *, run_id: str | None = None) -> None:
+    """Write the recording of `trial_ids` (values of `Trials.trial_index`) to `path`.
+
+    `run_id` becomes the recording's id and its ``ipms_mj`` ``run_id`` property.
+    """
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
 
-    record.record_trials(path, trials, trial_ids=trial_ids,
+    record.record_trials(path, trials, trial_ids=trial_ids, recording_id=run_id,
                          display_rate_hz=config.recording.display_rate_hz,
                          steady_window_s=config.analysis.steady_s, **scene(trials, config))
     print(f"recording of trial(s) {list(trial_ids)} -> {path}")

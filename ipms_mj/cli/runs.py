@@ -11,6 +11,7 @@ from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import write_json
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
+from ipms_mj.cli import outdir, runinfo
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
@@ -20,7 +21,6 @@ from ipms_mj.cli.common import (
     checked_rrd,
     nonnegative_int,
     positive_int,
-    prepare_out,
     resolve_config,
     run_args,
     write_recording,
@@ -41,6 +41,7 @@ def simulate_parser(sub: argparse._SubParsersAction) -> None:
                      help=f"write the recording to PATH instead (default: DIR/{RECORDING_NAME})")
     rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
     run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
+    outdir.add_overwrite(sim)
 
 
 def batch_parser(sub: argparse._SubParsersAction) -> None:
@@ -59,14 +60,15 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
     batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
                        help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
     run_args(batch, default_out="runs/batch")
+    outdir.add_overwrite(batch)
 
 
 def write_summary(out: Path, trials: Trials, cfg: config_mod.Config, *,
-                   command: str = "batch") -> None:
-    """Write ``summary.json`` and print which trials it left out and why."""
+                   command: str = "batch", run_id: str | None = None) -> None:
+    """Write ``summary.json`` (with the run's ``run_id``) and print what it left out and why."""
     path = out / SUMMARY_NAME
     try:
-        summary = summarize_trials(trials, cfg)
+        summary = {"run_id": run_id, **summarize_trials(trials, cfg)}
     except analysis.AnalysisError as err:
         path.unlink(missing_ok=True)  # never leave a summary of another run beside trials.npz
         print(f"ipms-mj {command}: {SUMMARY_NAME} not written: {err}", file=sys.stderr)
@@ -98,27 +100,33 @@ def _rrd_trial_ids(args: argparse.Namespace) -> tuple[int, ...]:
 
 
 def _run(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int,
-         chunk: int) -> tuple[Trials, float]:
-    """Simulate, with a progress bar; the trials and the wall time, s."""
-    progress = Progress(ntrial * cfg.trial.nstep, f"{args.plant.value} x{ntrial}")
+         chunk: int) -> tuple[Trials, float, Progress]:
+    """Simulate, with a progress bar over the whole run; the trials, wall time (s) and bar."""
+    steps = ntrial * cfg.trial.nstep
+    progress = Progress(round(steps * (1 + runinfo.WRITE_UNITS_PER_STEP)),
+                        f"{args.plant.value} x{ntrial}")
     start = time.perf_counter()
     trials = run(cfg, ntrial=ntrial, seed=args.seed, plant=args.plant, chunk_size=chunk,
                  threads=args.threads, progress=progress)
-    return trials, time.perf_counter() - start
+    return trials, time.perf_counter() - start, progress
 
 
 def _write_run(out: Path, trials: Trials, cfg: config_mod.Config, args: argparse.Namespace,
-               wall_s: float) -> None:
+               wall_s: float, *, progress: Progress) -> None:
     trials.save(out / "trials.npz")
+    progress(round(trials.ntrial * trials.t.size * runinfo.WRITE_UNITS_PER_STEP
+                   * runinfo.SAVE_SHARE))
     write_json(out / "run.json", {
+        "run_id": args.run_id,
         "command": args.command,
         "plant": args.plant.value,
-        "preset": args.preset,
+        "preset": runinfo.preset_used(args),
         "seed": args.seed,
         "n_trials": trials.ntrial,
         "wall_time_s": wall_s,
         "failed_trials": {str(k): v for k, v in sorted(trials.failures.items())},
         "versions": provenance.versions(),
+        **runinfo.run_record(args),
         "config": cfg.to_dict(),
     })
     print(f"{trials.ntrial} trial(s) x {trials.t[-1]:g} s in {wall_s:.2f} s -> "
@@ -139,13 +147,14 @@ def simulate(args: argparse.Namespace) -> int:
     """Run ``simulate``: one trial, its files, summary and recording."""
     cfg = resolve_config(args)
     check_analysis_settings(cfg)  # summary.json is written after the simulation
-    out = prepare_out(args.out)
+    out = runinfo.start(args)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
-    trials, wall_s = _run(cfg, args, 1, 1)
-    _write_run(out, trials, cfg, args, wall_s)
-    write_summary(out, trials, cfg, command="simulate")
+    trials, wall_s, progress = _run(cfg, args, 1, 1)
+    _write_run(out, trials, cfg, args, wall_s, progress=progress)
+    write_summary(out, trials, cfg, command="simulate", run_id=args.run_id)
     if rrd is not None:
-        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()))
+        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()), run_id=args.run_id)
+    progress.finish()
     return _exit_status(trials)
 
 
@@ -154,11 +163,12 @@ def batch(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     check_analysis_settings(cfg)  # summary.json is written after the simulation
     rrd_ids = _rrd_trial_ids(args)
-    out = prepare_out(args.out)  # first: --rrd may point into it
+    out = runinfo.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
-    trials, wall_s = _run(cfg, args, args.trials, args.chunk)
-    _write_run(out, trials, cfg, args, wall_s)
-    write_summary(out, trials, cfg)
+    trials, wall_s, progress = _run(cfg, args, args.trials, args.chunk)
+    _write_run(out, trials, cfg, args, wall_s, progress=progress)
+    write_summary(out, trials, cfg, run_id=args.run_id)
     if rrd is not None:
-        write_recording(rrd, trials, cfg, rrd_ids)
+        write_recording(rrd, trials, cfg, rrd_ids, run_id=args.run_id)
+    progress.finish()
     return _exit_status(trials)

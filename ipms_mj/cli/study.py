@@ -11,6 +11,7 @@ from typing import Any
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import write_json, write_text
+from ipms_mj.cli import outdir
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
@@ -21,7 +22,6 @@ from ipms_mj.cli.common import (
     config_args,
     nonnegative_int,
     positive_int,
-    prepare_out,
     resolve_config,
 )
 
@@ -38,6 +38,7 @@ def _study_args(parser: argparse.ArgumentParser, *, trials: int, out: str) -> No
                         help="MuJoCo batch threads (default: 0, all cores)")
     parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
+    outdir.add_overwrite(parser)
     config_args(parser)
 
 
@@ -142,7 +143,7 @@ def run_compare(args: argparse.Namespace) -> int:
     """Run ``compare``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = prepare_out(args.out)
+    out = outdir.claim(args)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
                         f"compare x{args.trials}")
@@ -174,7 +175,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     grid = parse_grid(args.grid)
     compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked first
-    out = prepare_out(args.out)
+    out = outdir.claim(args)
     progress = Progress(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
         result = compare_mod.sweep(cfg, grid, ntrial=args.trials, seed=args.seed, out_dir=out,
@@ -193,7 +194,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = prepare_out(args.out)
+    out = outdir.claim(args)
     progress = Progress(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                         f"reproduce x{args.trials}")
     result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,

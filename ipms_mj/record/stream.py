@@ -72,7 +72,8 @@ def atomic_recording(path: Path, *, blueprint: rrb.Blueprint, recording_id: str 
       path: the final ``.rrd`` file.
       blueprint: saved in the file as the default blueprint.
       recording_id: rerun recording id (None: a fresh random one). Files of
-        the same id open as one recording.
+        the same id open as one recording. A given id is also stored as the
+        recording property ``ipms_mj`` ``run_id`` (a run passes its run id).
 
     Yields:
       The stream to log to.
@@ -84,6 +85,8 @@ def atomic_recording(path: Path, *, blueprint: rrb.Blueprint, recording_id: str 
     rec.set_log_tick_enabled(False)
     try:
         rec.save(tmp, default_blueprint=blueprint)
+        if recording_id is not None:
+            rec.send_property("ipms_mj", rr.AnyValues(run_id=recording_id))
         yield rec
         rec.flush()
         rec.disconnect()
