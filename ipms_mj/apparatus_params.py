@@ -66,7 +66,8 @@ class ApparatusParams:
             and middle pads side by side across the beam at one lever arm.
         gravity: gravity on (-9.81 m/s^2 along z) or off.
         timestep_s: physics timestep (s), default 0.0005 (2 substeps per 1 kHz
-            control period). It must keep the contact oscillator within
+            control period). It must divide the control period into a whole
+            number of physics steps and keep the contact oscillator within
             STABILITY_MARGIN of its Euler stability limit
             (see `max_stable_timestep_s`).
 

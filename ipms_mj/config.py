@@ -103,13 +103,19 @@ class TeamOutput(enum.Enum):
     SUM = "sum"
 
 
+STEP_TOLERANCE = 1e-6
+"""How far, in control steps, trial.duration_s may be from a whole number of steps
+(decimal durations such as 0.1 s at 30 Hz are not exact in binary)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class TrialConfig:
     """Duration and sample rate of a trial.
 
     Attributes:
       duration_s: trial length, s (model.md: 23 s). Samples are at
-        t = 0, dt, ..., duration_s.
+        t = 0, dt, ..., duration_s; it must be a whole number of control
+        steps dt = 1 / control_rate_hz (within 1e-6 of a step), never rounded.
       control_rate_hz: the sensor, estimator and controller rate, Hz. The
         measurement variance R is a per-sample variance at this rate
         (model.md section 2); default 1 kHz, a common force-sensor rate.
@@ -124,6 +130,13 @@ class TrialConfig:
         if not (math.isfinite(self.duration_s) and self.duration_s >= 1.0 / self.control_rate_hz):
             _fail(self.SECTION, "duration_s",
                   f">= one control step ({1.0 / self.control_rate_hz:g} s)", self.duration_s)
+        steps = self.duration_s * self.control_rate_hz
+        if abs(steps - round(steps)) > STEP_TOLERANCE:
+            _fail(self.SECTION, "duration_s",
+                  f"a whole number of control steps of {1.0 / self.control_rate_hz:g} s "
+                  f"(trial.control_rate_hz = {self.control_rate_hz:g}), e.g. "
+                  f"{math.floor(steps) / self.control_rate_hz:g} or "
+                  f"{math.ceil(steps) / self.control_rate_hz:g}", self.duration_s)
 
     @property
     def dt_s(self) -> float:
@@ -133,7 +146,7 @@ class TrialConfig:
     @property
     def nstep(self) -> int:
         """Number of samples, t = 0 .. duration_s inclusive."""
-        return int(math.floor(self.duration_s * self.control_rate_hz + 1e-9)) + 1
+        return round(self.duration_s * self.control_rate_hz) + 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +155,9 @@ class AgentsConfig:
 
     Attributes:
       names: one name per agent; N = len(names). Default: person A's index
-        and middle finger, then person B's (the apparatus's pad order).
+        and middle finger, then person B's (the apparatus's pad order). The
+        apparatus plant has exactly these four pads and refuses other names
+        or another order; the ideal plant takes any N >= 2 distinct names.
     """
 
     SECTION: ClassVar[str] = "agents"
@@ -216,7 +231,8 @@ class ConsensusConfig:
 
     Attributes:
       eta: rate gain eta = 1/tau > 0, 1/s; paper 7.41 (tau = 135 ms).
-      graph: `Graph`; the source uses the complete graph.
+      graph: `Graph`: "complete" (the source's), "ring", "path", "star"
+        (centre: agent 0) or "adjacency" (the matrix below).
       adjacency: weighted adjacency matrix (N x N, symmetric, >= 0, zero
         diagonal, connected), used when graph = "adjacency".
     """
@@ -301,7 +317,9 @@ class SharesConfig:
         sum 1 within `SHARE_SUM_TOLERANCE`, then normalised to sum exactly 1).
         If empty, shares are drawn per trial: N(1/N, covariance) truncated to
         [0, 1]^N by rejection, then normalised to sum 1.
-      covariance: C_m, N x N, symmetric positive definite; paper values default.
+      covariance: C_m, N x N, symmetric positive definite. The default is the
+        paper's C_m, for N = 4 only: with another number of agents it must be
+        set (even with fixed shares), or the config is refused naming it.
       max_draws: rejection-sampling attempts per trial before giving up.
     """
 
@@ -411,6 +429,11 @@ class Config:
         if self.shares.fixed and len(self.shares.fixed) != n:
             _fail("shares", "fixed", f"{n} shares (one per agent)", list(self.shares.fixed))
         if np.shape(self.shares.covariance) != (n, n):
+            if self.shares.covariance == PAPER_SHARE_COVARIANCE:
+                raise ConfigError(
+                    f"shares.covariance: the default is the paper's 4x4 C_m, for 4 agents; "
+                    f"agents.names has {n}: set shares.covariance to a {n}x{n} symmetric "
+                    "positive-definite matrix")
             _fail("shares", "covariance", f"a {n}x{n} matrix", self.shares.covariance)
         if self.consensus.graph is Graph.ADJACENCY:
             adj = _matrix("consensus", "adjacency", self.consensus.adjacency, (n, n))
@@ -447,7 +470,7 @@ class Config:
         lines = []
         for section, values in self.to_dict().items():
             lines.append(f"[{section}]")
-            lines.extend(f"{key} = {_toml_value(value)}" for key, value in values.items())
+            lines.extend(f"{key} = {toml_value(value)}" for key, value in values.items())
             lines.append("")
         return "\n".join(lines)
 
@@ -460,7 +483,8 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _toml_value(value: Any) -> str:
+def toml_value(value: Any) -> str:
+    """`value` (a plain value of `Config.to_dict`) as TOML text."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -471,7 +495,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
@@ -555,9 +579,12 @@ def load(path: str | Path, base: Config | None = None) -> Config:
     """Read a TOML config file (overrides on `base`)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"{path}: cannot read config: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a TOML file: TOML is UTF-8 text, byte {err.start} "
+                          f"is {err.object[err.start:err.start + 1]!r}") from None
     return from_toml(text, base, source=str(path))
 
 
