@@ -143,9 +143,7 @@ def config_reference() -> str:
 def main(argv: list[str] | None = None) -> int:
     """``python -m ipms_mj.docgen [PATH]``: write the reference (default docs/config.md)."""
     argv = sys.argv[1:] if argv is None else argv
-    path = Path(argv[0] if argv else "docs/config.md")
-    write_text(path, config_reference())
-    print(f"configuration reference -> {path}")
+    write_text(Path(argv[0] if argv else "docs/config.md"), config_reference())
     return 0
 
 

@@ -37,4 +37,5 @@ def test_only_figures_imports_matplotlib():
 
 def test_only_the_cli_prints():
     users = _importing(r"^\s*print\(")
-    assert users and all(u.startswith("ipms_mj/cli/") for u in users), users
+    cli = ("ipms_mj/cli/", "ipms_mj/entry.py")  # entry.py: the console script's light start
+    assert users and all(u.startswith(cli) for u in users), users
