@@ -182,7 +182,8 @@ class TaskConfig:
       a_d: desired A_d in companion form [[0, 1], [-a0, -a1]], 1/s^2 and 1/s.
         Printed in the source: [[0, 1], [-82, -13.04]] (wn = 9.055 rad/s,
         zeta = 0.720).
-      b_d: desired B_d = [0, b], 1/s^2; printed 82.004.
+      b_d: desired B_d = [0, b], 1/s^2; printed 82.004 (so the printed
+        response's DC gain is 82.004/82, not exactly 1).
       zeta: damping ratio, used when desired_form = "zeta_wn" (fit: 0.72).
       omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
       q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the

@@ -161,7 +161,7 @@ def bench_rrd(assignments: list[str], ntrial: int, repeat: int) -> dict[str, flo
     import ipms_mj.record  # noqa: F401, PLC0415 (rerun's one-off import is not counted)
 
     with tempfile.TemporaryDirectory(prefix="ipms-bench-") as tmp:
-        argv = ["batch", "--trials", str(ntrial), "--seed", "1", "--out", tmp,
+        argv = ["batch", "--trials", str(ntrial), "--seed", "1", "--out", tmp, "--overwrite",
                 "--set", *assignments]
         best = _best_interleaved({
             "batch_cli_s": lambda: _cli(argv),
