@@ -120,9 +120,9 @@ def test_threads_are_passed_to_the_runner(tmp_path, monkeypatch):
         return runner.run(*args, **kwargs)
 
     monkeypatch.setattr(cli.runs, "run", recording_run)
-    assert cli.main(["batch", "--trials", "2", "--threads", "1", "--out", str(tmp_path),
+    assert cli.main(["batch", "--trials", "2", "--threads", "1", "--out", str(tmp_path / "b"),
                      *SHORT]) == 0
-    assert cli.main(["simulate", "--no-rrd", "--out", str(tmp_path), *SHORT]) == 0
+    assert cli.main(["simulate", "--no-rrd", "--out", str(tmp_path / "s"), *SHORT]) == 0
     assert calls == [1, 0]  # 0: all cores
 
 

@@ -91,6 +91,7 @@ def test_json_has_exactly_the_schema_keys(capsys, tmp_path, batch_dir):
 def test_batch_summary_equals_analyze_of_its_trials(capsys, tmp_path, batch_dir):
     written = json.loads((batch_dir / cli.SUMMARY_NAME).read_text())
     assert written.pop(cli.FAILED_KEY) == []
+    assert written.pop("run_id") == json.loads((batch_dir / "run.json").read_text())["run_id"]
     assert_schema(written, SCHEMA)
     # Neither the config's analysis section nor analyze drops outliers by default.
     assert written == analyze_json(capsys, tmp_path, batch_dir / "trials.npz", *WINDOWS)
