@@ -37,9 +37,14 @@ def stopped(err: KeyboardInterrupt) -> tuple[str, int]:
     return "interrupted", EXIT_INTERRUPTED
 
 
+def handle_sigterm() -> signal.Handlers | None:
+    """Make SIGTERM raise `Terminated` from now on; returns the handler it replaces."""
+    return signal.signal(signal.SIGTERM, _on_sigterm)
+
+
 def main() -> int:
     """Entry point of the ``ipms-mj`` console script: `ipms_mj.cli.main` with signals handled."""
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    handle_sigterm()
     try:
         from ipms_mj.cli import main as cli_main  # noqa: PLC0415 (heavy: after the handler)
 
