@@ -87,8 +87,8 @@ def test_batch_records_the_given_trials(tmp_path, capsys):
     paths = TrialPaths.of("", 3, trials.agent_names)
     assert_array_equal(scalar_series(rrd, paths.finger_force("a_middle", "measured")),
                        trials.measured[3, :, 1])
-    assert cli.main(["batch", "--trials", "2", "--out", str(out), "--rrd", str(rrd),
-                     *SHORT]) == 0
+    assert cli.main(["batch", "--trials", "2", "--out", str(out), "--overwrite", "--rrd",
+                     str(rrd), *SHORT]) == 0
     assert trial_roots(rrd) == {"trial_0"}  # by default the first
 
 
