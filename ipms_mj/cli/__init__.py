@@ -42,13 +42,21 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED", "EXIT_TRIALS
            "FAILED_KEY", "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
 
 
+class _Version(argparse.Action):
+    """``--version``: asks git for the commit only when given (not on every parse)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=provenance.version_string() + "\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
         prog="ipms-mj",
         description="Inter-personal motor synergy: the collaboration control model on ideal "
                     "double integrators and on a MuJoCo seesaw apparatus.")
-    parser.add_argument("--version", action="version", version=provenance.version_string())
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="print the package version (and git commit) and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     cfg = sub.add_parser("config", help="show the resolved configuration",
