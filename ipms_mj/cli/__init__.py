@@ -46,7 +46,8 @@ class _Version(argparse.Action):
     """``--version``: asks git for the commit only when given (not on every parse)."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        parser.exit(message=provenance.version_string() + "\n")
+        print(provenance.version_string())
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
