@@ -180,7 +180,7 @@ def test_bad_npz_files_error(tmp_path):
 
 def test_missing_file_and_unknown_extension_error(tmp_path):
     _raises(tmp_path / "none.npz", r"none.npz: no such file")
-    _raises(tmp_path, r"is a directory, expected a .npz or .csv file")
+    _raises(tmp_path, r"is a directory, expected a .npz, .mat or .csv file")
     p = tmp_path / "x.txt"
     p.write_text("trial,time,a\n")
-    _raises(p, r"x.txt: unknown extension '.txt', expected .npz or .csv")
+    _raises(p, r"x.txt: unknown extension '.txt', expected .npz, .mat, .csv")

@@ -1,6 +1,6 @@
-"""Loading force data: the project's ``trials.npz``, a plain NPZ, or a long-form CSV.
+"""Loading force data: ``trials.npz``, a plain NPZ, a MATLAB ``.mat`` file or a long-form CSV.
 
-Accepted files:
+Accepted files (docs/analysis.md section 1):
 
 - ``trials.npz`` written by `ipms_mj.trials.Trials.save`: arrays ``t`` and
   ``force`` (or another ``(ntrial, nstep, nagent)`` signal such as ``measured``),
@@ -8,31 +8,38 @@ Accepted files:
   marked ``failed`` are left out, with a note in `ForceData.excluded` (their
   samples are NaN).
 - a plain NPZ with just ``t`` (nstep,) in s and ``force`` (ntrial, nstep, nagent)
-  in N (``agent_names``, ``target_force_n``, ``trial_index`` optional).
-- CSV in long form: a header, then one row per sample of one trial, with
-  columns ``trial`` (an integer label), ``time`` (s) and one column per finger
-  (N), named by the header. Rows of a trial are in time order; trials may be
-  interleaved.
+  in N (``agent_names``, ``target_force_n``, ``trial_index``, ``failed`` optional).
+- a ``.mat`` file (MATLAB v4 to v7, read by `scipy.io.loadmat`) with the same
+  variables as a plain NPZ; ``agent_names`` a cell array of char vectors or a
+  char matrix. MATLAB's v7.3 files (HDF5) are refused with a line saying how
+  to save them.
+- CSV in long form (`ipms_mj.analysis.csvdata`): columns ``trial`` (integer or
+  text labels), ``time`` (s) and one per finger (N); comma, semicolon or tab.
 
-The sampling rate comes from the time base. Every trial must share one
-uniform time base (to 1 % of a sampling interval): anything else is an error,
-never a silent resample.
+``fingers`` chooses and orders the fingers of any of them. The sampling rate
+comes from the time base. Every trial must share one uniform time base (to
+1 % of a sampling interval): anything else is an error, never a silent
+resample.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import os
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import scipy.io
 
+from ipms_mj.analysis.csvdata import check_fingers, read_csv
 from ipms_mj.analysis.errors import AnalysisError, check_force, check_time
 
-CSV_TRIAL_COLUMN = "trial"
-CSV_TIME_COLUMN = "time"
+SUFFIXES = (".npz", ".mat", ".csv")
+"""File types `load_forces` reads."""
+OPTIONAL_ARRAYS = ("agent_names", "target_force_n", "trial_index", "failed")
+"""Arrays of an NPZ or variables of a .mat file read beside ``t`` and the signal."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,10 +50,13 @@ class ForceData:
       t: (nstep,) sample times, s, uniform.
       force: (ntrial, nstep, nagent) finger forces, N, finite.
       agent_names: nagent finger names.
-      trial_ids: ntrial trial labels (for a CSV, in increasing order).
+      trial_ids: ntrial trial labels (for a CSV, in increasing order; for text
+        labels 0, 1, ... in order of first appearance).
       target_force_n: per-finger target y_t, N, if the file says (CSV does not).
       source: where the data came from, for messages.
       excluded: why trials of the file were left out (a failed simulation).
+      trial_labels: the text label of each trial of a CSV with text labels
+        ("S1T0"), else None (the ids are the labels).
     """
 
     t: np.ndarray
@@ -56,6 +66,7 @@ class ForceData:
     target_force_n: float | None
     source: str
     excluded: tuple[str, ...] = ()
+    trial_labels: tuple[str, ...] | None = None
 
     def __post_init__(self):
         check_force(self.force, name=f"{self.source}: force")
@@ -74,36 +85,52 @@ class ForceData:
         return float((len(self.t) - 1) / (self.t[-1] - self.t[0]))
 
 
-def load_forces(path: str | os.PathLike[str], *, signal: str = "force") -> ForceData:
-    """Load finger forces from an NPZ (``trials.npz`` or plain) or a long-form CSV.
+def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
+                fingers: Sequence[str] | None = None) -> ForceData:
+    """Load finger forces from an NPZ (``trials.npz`` or plain), a ``.mat`` or a CSV file.
 
     Args:
-      path: a ``.npz`` or ``.csv`` file.
-      signal: for NPZ files, the (ntrial, nstep, nagent) array to read, N.
+      path: a ``.npz``, ``.mat`` or ``.csv`` file.
+      signal: the (ntrial, nstep, nagent) array (NPZ) or variable (.mat) to
+        read, N; for a CSV, its ``SIGNAL.FINGER`` columns (a CSV of plain
+        finger columns holds "force").
+      fingers: the fingers to analyse, by name, in this order; None for all.
 
     Returns:
       The forces and their time base.
 
     Raises:
-      AnalysisError: naming the file (and array, column or row) for a missing
-        file, an unknown extension, missing arrays or columns, unparseable or
-        NaN values, or a non-uniform or mismatched time base.
+      AnalysisError: naming the file (and array, variable, column, row or
+        flag) for a missing file, an unknown extension, missing arrays or
+        columns, unparseable or NaN values, or a non-uniform or mismatched
+        time base.
     """
     path = Path(path)
     if path.is_dir():
-        raise AnalysisError(f"{path}: is a directory, expected a .npz or .csv file "
+        raise AnalysisError(f"{path}: is a directory, expected a .npz, .mat or .csv file "
                             "(e.g. DIR/trials.npz)")
     if not path.is_file():
         raise AnalysisError(f"{path}: no such file")
     suffix = path.suffix.lower()
-    if suffix == ".npz":
-        return _load_npz(path, signal)
     if suffix == ".csv":
-        return _load_csv(path)
-    raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected .npz or .csv")
+        return ForceData(target_force_n=None, **read_csv(path, signal=signal, fingers=fingers))
+    if suffix == ".npz":
+        data = _from_arrays(path, signal, _read_npz(path, signal))
+    elif suffix == ".mat":
+        data = _from_arrays(path, signal, _read_mat(path, signal))
+    else:
+        raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected "
+                            f"{', '.join(SUFFIXES)}")
+    if fingers is None:
+        return data
+    check_fingers(path, fingers, data.agent_names)
+    columns = [data.agent_names.index(name) for name in fingers]
+    return dataclasses.replace(data, force=np.ascontiguousarray(data.force[:, :, columns]),
+                               agent_names=tuple(fingers))
 
 
-def _load_npz(path: Path, signal: str) -> ForceData:
+def _read_npz(path: Path, signal: str) -> dict[str, np.ndarray]:
+    """``t``, the signal and the `OPTIONAL_ARRAYS` present in an NPZ."""
     try:
         npz = np.load(path, allow_pickle=False)
     except (OSError, ValueError, zipfile.BadZipFile) as err:
@@ -114,8 +141,59 @@ def _load_npz(path: Path, signal: str) -> ForceData:
         missing = sorted({"t", signal} - set(npz.files))
         if missing:
             raise AnalysisError(f"{path}: missing arrays {missing}; it has {sorted(npz.files)}")
-        arrays = {k: npz[k] for k in ("t", signal, "agent_names", "target_force_n",
-                                       "trial_index", "failed") if k in npz.files}
+        return {k: npz[k] for k in ("t", signal, *OPTIONAL_ARRAYS) if k in npz.files}
+
+
+def _read_mat(path: Path, signal: str) -> dict[str, np.ndarray]:
+    """``t``, the signal and the `OPTIONAL_ARRAYS` of a .mat file, as NPZ would give them."""
+    try:
+        mat = scipy.io.loadmat(path, squeeze_me=False, chars_as_strings=True)
+    except NotImplementedError:  # scipy's answer to a v7.3 (HDF5) file
+        raise AnalysisError(f"{path}: a MATLAB v7.3 (HDF5) file, which scipy cannot read; "
+                            "save it in MATLAB with save(FILE, ..., '-v7')") from None
+    except (OSError, ValueError, TypeError) as err:
+        raise AnalysisError(f"{path}: not a readable .mat file ({err})") from None
+    names = sorted(k for k in mat if not k.startswith("__"))
+    missing = sorted({"t", signal} - set(names))
+    if missing:
+        raise AnalysisError(f"{path}: missing variables {missing}; it has {names}")
+    arrays = {"t": _vector(path, "t", mat["t"]), signal: mat[signal]}
+    if "agent_names" in mat:
+        arrays["agent_names"] = np.array(_strings(path, mat["agent_names"]))
+    for name in ("target_force_n", "trial_index", "failed"):
+        if name in mat:
+            arrays[name] = _vector(path, name, mat[name])
+    if "target_force_n" in arrays:
+        if arrays["target_force_n"].size != 1:
+            raise AnalysisError(f"{path}: variable 'target_force_n' must be a scalar, got "
+                                f"shape {mat['target_force_n'].shape}")
+        arrays["target_force_n"] = arrays["target_force_n"][0]
+    return arrays
+
+
+def _vector(path: Path, name: str, value: np.ndarray) -> np.ndarray:
+    """A MATLAB vector (1, n) or (n, 1) as shape (n,)."""
+    value = np.asarray(value)
+    if value.dtype.kind not in "biuf" or sum(d > 1 for d in value.shape) > 1:
+        raise AnalysisError(f"{path}: variable {name!r} must be a numeric vector, got "
+                            f"{value.dtype} of shape {value.shape}")
+    return value.reshape(-1)
+
+
+def _strings(path: Path, value: np.ndarray) -> list[str]:
+    """Names from a cell array of char vectors or a char matrix (rows padded with blanks)."""
+    value = np.asarray(value)
+    if value.dtype.kind == "U":
+        return [str(s).rstrip() for s in value.reshape(-1)]
+    if value.dtype == object and all(np.asarray(c).dtype.kind == "U" and np.asarray(c).size == 1
+                                     for c in value.reshape(-1)):
+        return [str(np.asarray(c).reshape(-1)[0]) for c in value.reshape(-1)]
+    raise AnalysisError(f"{path}: variable 'agent_names' must be a cell array of char vectors "
+                        f"or a char matrix, got {value.dtype} of shape {value.shape}")
+
+
+def _from_arrays(path: Path, signal: str, arrays: dict[str, np.ndarray]) -> ForceData:
+    """A `ForceData` from the arrays of an NPZ or a .mat file, without its failed trials."""
     force = arrays[signal]
     if force.ndim != 3:
         raise AnalysisError(f"{path}: array {signal!r} must have shape (ntrial, nstep, "
@@ -123,6 +201,9 @@ def _load_npz(path: Path, signal: str) -> ForceData:
     ntrial, _, nagent = force.shape
     ids = tuple(int(i) for i in arrays.get("trial_index", np.arange(ntrial)))
     failed = np.asarray(arrays.get("failed", np.zeros(ntrial, dtype=bool)), dtype=bool)
+    if failed.shape != (ntrial,):
+        raise AnalysisError(f"{path}: array 'failed' must have shape ({ntrial},), got "
+                            f"{failed.shape}")
     excluded = tuple(f"trial {ids[k]} failed in simulation (array 'failed'): left out"
                      for k in np.flatnonzero(failed))
     if failed.all():
@@ -135,72 +216,3 @@ def _load_npz(path: Path, signal: str) -> ForceData:
                      trial_ids=tuple(i for i, bad in zip(ids, failed, strict=True) if not bad),
                      target_force_n=None if target is None else float(target),
                      source=f"{path} [{signal}]", excluded=excluded)
-
-
-def _load_csv(path: Path) -> ForceData:
-    with path.open(newline="") as handle:
-        header = [c.strip() for c in next(csv.reader(handle), [])]
-    for column in (CSV_TRIAL_COLUMN, CSV_TIME_COLUMN):
-        if column not in header:
-            raise AnalysisError(f"{path}: missing column {column!r}; the header is {header}")
-    if len(set(header)) != len(header):
-        raise AnalysisError(f"{path}: repeated column names in the header {header}")
-    fingers = [c for c in header if c not in (CSV_TRIAL_COLUMN, CSV_TIME_COLUMN)]
-    if not fingers:
-        raise AnalysisError(f"{path}: no finger columns besides 'trial' and 'time'; "
-                            f"the header is {header}")
-    try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
-    except ValueError as err:
-        raise AnalysisError(f"{path}: {_first_bad_cell(path, header) or err}") from err
-    if data.shape[0] == 0:
-        raise AnalysisError(f"{path}: no data rows")
-    bad = ~np.isfinite(data)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise AnalysisError(f"{path}: column {header[col]!r} must be finite, got "
-                            f"{data[row, col]} at line {row + 2}")
-    trial = data[:, header.index(CSV_TRIAL_COLUMN)]
-    if not np.array_equal(trial, np.round(trial)):
-        row = int(np.flatnonzero(trial != np.round(trial))[0])
-        raise AnalysisError(f"{path}: column 'trial' must hold integers, got {trial[row]} "
-                            f"at line {row + 2}")
-    order = np.argsort(trial, kind="stable")  # group the trials, keep each one's row order
-    ids, counts = np.unique(trial, return_counts=True)
-    if (counts != counts[0]).any():
-        k = int(np.flatnonzero(counts != counts[0])[0])
-        raise AnalysisError(f"{path}: every trial must have the same samples; trial "
-                            f"{int(ids[0])} has {counts[0]} rows, trial {int(ids[k])} has "
-                            f"{counts[k]}")
-    rows = data[order].reshape(len(ids), counts[0], len(header))
-    times = rows[:, :, header.index(CSV_TIME_COLUMN)]
-    for k, trial_id in enumerate(ids):
-        check_time(times[k], counts[0], name=f"{path}: column 'time' of trial {int(trial_id)}")
-    dt = (times[0, -1] - times[0, 0]) / (counts[0] - 1)
-    off = np.abs(times - times[0])
-    if (off > 0.01 * dt).any():
-        k, j = np.argwhere(off > 0.01 * dt)[0]
-        raise AnalysisError(
-            f"{path}: every trial must share one time base (to 1 % of the {dt:.6g} s step); "
-            f"trial {int(ids[k])} has time {times[k, j]:.9g} s at its sample {j}, trial "
-            f"{int(ids[0])} has {times[0, j]:.9g} s")
-    force = rows[:, :, [header.index(f) for f in fingers]]
-    return ForceData(t=times[0].copy(), force=np.ascontiguousarray(force),
-                     agent_names=tuple(fingers), trial_ids=tuple(int(i) for i in ids),
-                     target_force_n=None, source=str(path))
-
-
-def _first_bad_cell(path: Path, header: list[str]) -> str | None:
-    """Describe the first row of the wrong length or cell that is not a number."""
-    with path.open(newline="") as handle:
-        for line, row in enumerate(csv.reader(handle), start=1):
-            if line == 1:
-                continue
-            if len(row) != len(header):
-                return f"line {line} has {len(row)} fields, the header {len(header)}"
-            for column, cell in zip(header, row, strict=True):
-                try:
-                    float(cell)
-                except ValueError:
-                    return f"column {column!r} must hold numbers, got {cell!r} at line {line}"
-    return None

@@ -1,0 +1,184 @@
+"""Reading a long-form CSV of finger forces (the CSV part of `ipms_mj.analysis.load_forces`).
+
+The format (docs/analysis.md section 1): a header, then one row per sample of
+one trial, with a ``trial`` column (integer or text labels), a ``time``
+column (s) and force columns (N). The separator is the one of comma,
+semicolon and tab that occurs most often in the header line. Force columns
+are either every other column, or, when every other column is named
+``SIGNAL.FINGER`` (what ``ipms-mj export --signals a,b`` writes), those of one
+signal. ``fingers`` chooses and orders them (other columns are never parsed,
+so they may hold anything).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ipms_mj.analysis.errors import AnalysisError, check_time
+
+TRIAL_COLUMN = "trial"
+TIME_COLUMN = "time"
+SEPARATORS = (",", ";", "\t")
+"""Candidate separators, in order of preference when the header has equal counts."""
+ENCODING = "utf-8-sig"
+"""Text encoding of a CSV (a byte-order mark, as spreadsheets write, is skipped)."""
+
+
+def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
+    """The columns of a long-form CSV, grouped by trial.
+
+    Args:
+      path: the file.
+      signal: which ``SIGNAL.FINGER`` columns to read; for a CSV without such
+        names it must be "force".
+      fingers: the finger columns to read, in this order; None for all.
+
+    Returns:
+      Keyword arguments of `ForceData`: ``t`` (nstep,) s, ``force`` (ntrial,
+      nstep, nagent) N, ``agent_names``, ``trial_ids``, ``trial_labels`` (None
+      when the labels are integers, else the text labels with ids 0, 1, ... in
+      order of first appearance) and ``source``.
+
+    Raises:
+      AnalysisError: naming the file and the column, line or flag.
+    """
+    try:
+        with path.open(newline="", encoding=ENCODING) as handle:
+            first = handle.readline()
+    except UnicodeDecodeError as err:
+        raise AnalysisError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+    sep = max(SEPARATORS, key=first.count)
+    header = [c.strip() for c in next(csv.reader([first], delimiter=sep), [])]
+    for column in (TRIAL_COLUMN, TIME_COLUMN):
+        if column not in header:
+            raise AnalysisError(f"{path}: missing column {column!r}; the header is {header}")
+    if len(set(header)) != len(header):
+        raise AnalysisError(f"{path}: repeated column names in the header {header}")
+    columns, names = _force_columns(path, header, signal, fingers)
+    numeric = [header.index(TIME_COLUMN), *columns]
+    try:
+        data = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=2, dtype=np.float64,
+                          usecols=numeric, quotechar='"', encoding=ENCODING)
+        labels = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=1, dtype=str,
+                            usecols=header.index(TRIAL_COLUMN), quotechar='"',
+                            encoding=ENCODING)
+    except ValueError as err:
+        where = _first_bad_cell(path, sep, header, numeric, fingers is not None)
+        raise AnalysisError(f"{path}: {where or err}") from err
+    if data.shape[0] == 0:
+        raise AnalysisError(f"{path}: no data rows")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise AnalysisError(f"{path}: column {header[numeric[col]]!r} must be finite, got "
+                            f"{data[row, col]} at line {row + 2}")
+    ids, labels_out, trial = _trial_numbers(path, np.char.strip(labels))
+    order = np.argsort(trial, kind="stable")  # group the trials, keep each one's row order
+    counts = np.bincount(trial)
+    if (counts != counts[0]).any():
+        k = int(np.flatnonzero(counts != counts[0])[0])
+        raise AnalysisError(f"{path}: every trial must have the same samples; trial "
+                            f"{_name(ids, labels_out, 0)} has {counts[0]} rows, trial "
+                            f"{_name(ids, labels_out, k)} has {counts[k]}")
+    rows = data[order].reshape(len(ids), counts[0], len(numeric))
+    times = rows[:, :, 0]
+    for k in range(len(ids)):
+        check_time(times[k], counts[0],
+                   name=f"{path}: column 'time' of trial {_name(ids, labels_out, k)}")
+    dt = (times[0, -1] - times[0, 0]) / (counts[0] - 1)
+    off = np.abs(times - times[0])
+    if (off > 0.01 * dt).any():
+        k, j = np.argwhere(off > 0.01 * dt)[0]
+        raise AnalysisError(
+            f"{path}: every trial must share one time base (to 1 % of the {dt:.6g} s step); "
+            f"trial {_name(ids, labels_out, k)} has time {times[k, j]:.9g} s at its sample "
+            f"{j}, trial {_name(ids, labels_out, 0)} has {times[0, j]:.9g} s")
+    return {"t": times[0].copy(), "force": np.ascontiguousarray(rows[:, :, 1:]),
+            "agent_names": tuple(names), "trial_ids": ids, "trial_labels": labels_out,
+            "source": str(path) if signal == "force" else f"{path} [{signal}]"}
+
+
+def _force_columns(path: Path, header: list[str], signal: str,
+                   fingers: Sequence[str] | None) -> tuple[list[int], list[str]]:
+    """Header positions of the force columns and the fingers' names."""
+    others = [c for c in header if c not in (TRIAL_COLUMN, TIME_COLUMN)]
+    if not others:
+        raise AnalysisError(f"{path}: no finger columns besides 'trial' and 'time'; "
+                            f"the header is {header}")
+    grouped = all("." in c for c in others)
+    if grouped:
+        signals = sorted({c.split(".", 1)[0] for c in others})
+        if signal not in signals:
+            raise AnalysisError(f"{path}: --signal {signal!r}: no columns {signal}.FINGER; "
+                                f"the file's signals are {signals}")
+        available = {c.split(".", 1)[1]: header.index(c) for c in others
+                     if c.split(".", 1)[0] == signal}
+    elif signal != "force":
+        raise AnalysisError(f"{path}: --signal {signal!r}: this CSV holds one signal (its "
+                            "columns are not named SIGNAL.FINGER, e.g. measured.index); "
+                            f"the header is {header}")
+    else:
+        available = {c: header.index(c) for c in others}
+    names = list(available) if fingers is None else list(fingers)
+    check_fingers(path, names, list(available))
+    return [available[n] for n in names], names
+
+
+def check_fingers(path: Path | str, chosen: Sequence[str], available: Sequence[str]) -> None:
+    """Raise unless `chosen` (from ``--fingers``) are distinct names among `available`."""
+    unknown = [n for n in chosen if n not in available]
+    if unknown or len(set(chosen)) != len(chosen) or not chosen:
+        raise AnalysisError(f"{path}: --fingers {','.join(chosen)}: must be distinct names "
+                            f"among the file's fingers {list(available)}"
+                            + (f"; unknown: {unknown}" if unknown else ""))
+
+
+def _trial_numbers(path: Path, labels: np.ndarray) -> tuple:
+    """Trial ids, text labels (or None) and each row's trial number 0..ntrial-1.
+
+    Labels that are all numbers must be integers (sorted as numbers, the ids
+    are the labels); any other labels are text, numbered in order of first
+    appearance.
+    """
+    try:
+        numbers = labels.astype(np.float64)
+    except ValueError:
+        names, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+        rank = np.argsort(np.argsort(first))  # order of first appearance
+        return tuple(range(len(names))), tuple(str(n) for n in names[np.argsort(first)]), \
+            rank[inverse]
+    if not np.array_equal(numbers, np.round(numbers)):
+        row = int(np.flatnonzero(numbers != np.round(numbers))[0])
+        raise AnalysisError(f"{path}: column 'trial' must hold integers, got {numbers[row]} "
+                            f"at line {row + 2} (or text labels such as 'S1T0')")
+    ids, inverse = np.unique(numbers, return_inverse=True)
+    return tuple(int(i) for i in ids), None, inverse
+
+
+def _name(ids: tuple[int, ...], labels: tuple[str, ...] | None, k: int) -> str:
+    """How messages call the trial at position `k`."""
+    return repr(labels[k]) if labels is not None else str(ids[k])
+
+
+def _first_bad_cell(path: Path, sep: str, header: list[str], numeric: list[int],
+                    fingers_given: bool) -> str | None:
+    """Describe the first row of the wrong length or cell that is not a number."""
+    with path.open(newline="", encoding=ENCODING) as handle:
+        for line, row in enumerate(csv.reader(handle, delimiter=sep), start=1):
+            if line == 1:
+                continue
+            if len(row) != len(header):
+                return f"line {line} has {len(row)} fields, the header {len(header)}"
+            for col in numeric:
+                try:
+                    float(row[col])
+                except ValueError:
+                    hint = "" if fingers_given or header[col] == TIME_COLUMN else (
+                        " (not a finger? choose the finger columns with --fingers)")
+                    return (f"column {header[col]!r} must hold numbers, got {row[col]!r} at "
+                            f"line {line}{hint}")
+    return None
