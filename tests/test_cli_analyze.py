@@ -11,6 +11,7 @@ import pytest
 from ipms_mj import cli, runner
 from ipms_mj import trials as trials_mod
 from ipms_mj.analysis import SCHEMA_KEYS, format_report, summarize
+from ipms_mj.cli.analyze import INPUT_KEY
 
 # 3 s at 200 Hz: long enough for the 0-2 s step fit; windows that fit in it.
 CONFIG = ["--set", "trial.duration_s=3", "trial.control_rate_hz=200",
@@ -48,11 +49,18 @@ def analyze(capsys, *argv) -> tuple[int, str, str]:
     return code, captured.out, captured.err
 
 
+def read_analyze_json(path) -> dict:
+    """analyze's --json without its "input" extra (the file read), checked for its keys."""
+    summary = json.loads(path.read_text())
+    assert set(summary.pop(INPUT_KEY)) == {"path", "signal", "step_time_s", "trial_labels"}
+    return summary
+
+
 def analyze_json(capsys, tmp_path, *argv) -> dict:
     out = tmp_path / "summary.json"
     code, _, err = analyze(capsys, *argv, "--json", out)
     assert code == 0, err
-    return json.loads(out.read_text())
+    return read_analyze_json(out)
 
 
 def library(trials, **kwargs) -> dict:
@@ -77,7 +85,7 @@ def test_analyze_gives_the_numbers_of_summarize_on_the_arrays(capsys, tmp_path, 
                              tmp_path / "a.json")
     assert code == 0, err
     expected = library(batch, filter_hz=15.0, drop_outliers=False)
-    assert json.loads((tmp_path / "a.json").read_text()) == expected
+    assert read_analyze_json(tmp_path / "a.json") == expected
     assert format_report(expected) in out
 
 
@@ -146,7 +154,7 @@ def test_drop_outliers_reports_which_trials_and_why(capsys, tmp_path, batch):
     assert kept["n_trials"] == 8 and kept["trials"]["outliers"]["trial_ids"] == [2]
     code, out, _ = analyze(capsys, path, *WINDOWS, "--drop-outliers", "--json",
                            tmp_path / "d.json")
-    dropped = json.loads((tmp_path / "d.json").read_text())
+    dropped = read_analyze_json(tmp_path / "d.json")
     assert code == 0 and dropped["n_trials"] == 7 and 2 not in dropped["trials"]["ids"]
     assert "outliers (some finger's mean force < 1 N): 1, dropped" in out
     assert "trial 2: mean force below 1 N for a_middle" in out

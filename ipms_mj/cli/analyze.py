@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -13,12 +14,15 @@ import numpy as np
 
 from ipms_mj import analysis
 from ipms_mj import config as config_mod
+from ipms_mj.analysis import TeamOutput
 from ipms_mj.atomic import write_json
-from ipms_mj.batch_summary import summarize_with
+from ipms_mj.batch_summary import STEP_WINDOW_S, summarize_with
 from ipms_mj.cli.common import InputError, nonnegative_float, positive_float
 
 ANALYSIS_DEFAULTS = config_mod.AnalysisConfig()
 """Defaults of ``analyze``: those of the config's ``analysis`` section."""
+INPUT_KEY = "input"
+"""Key of ``--json``'s extras: the file, signal, step time (s) and text trial labels read."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -28,8 +32,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run the analyses of docs/analysis.md (RMSE, PCA, UCM, step fit, C_m, R) "
                     "on the finger forces of PATH and print a report.")
     ana.add_argument("path", type=Path, metavar="PATH",
-                     help="trials.npz, an NPZ of t (nstep,) s and force (ntrial, nstep, N) N, "
-                          "or a long CSV with columns trial, time (s) and one per finger (N)")
+                     help="trials.npz, an NPZ or a .mat file of t (nstep,) s and force "
+                          "(ntrial, nstep, N) N, or a long CSV (comma, semicolon or tab) with "
+                          "columns trial, time (s) and one per finger (N); docs/analysis.md")
+    lab = ana.add_argument_group("the data (lab recordings)")
+    lab.add_argument("--signal", default="force", metavar="NAME",
+                     help="the (ntrial, nstep, N) array of an NPZ or .mat file (force, "
+                          "measured, estimate, ...), or the NAME.FINGER columns of a CSV "
+                          "(default: %(default)s)")
+    lab.add_argument("--fingers", type=_names, metavar="COL,COL,...",
+                     help="the fingers to analyse, in this order (CSV columns, or the "
+                          "file's agent_names); default: every column besides trial and time")
+    lab.add_argument("--target", type=positive_float, metavar="N",
+                     help="per-finger target y_t, N (default: the file's target_force_n, else "
+                          f"{config_mod.TaskConfig().target_force_n:g} N)")
+    lab.add_argument("--step-time", type=_finite_float, metavar="S",
+                     help="time of the target's step in the record, s: times are shifted so "
+                          "that the step is at 0, where the windows are counted from "
+                          "(default: the step is at t = 0 of the file)")
+    lab.add_argument("--team-output", choices=[m.value for m in TeamOutput],
+                     default=ANALYSIS_DEFAULTS.team_output.value,
+                     help="the RMSE's team output: average (vs y_t) or sum (vs N y_t) "
+                          "(default: %(default)s)")
     steady, transient = ANALYSIS_DEFAULTS.steady_s, ANALYSIS_DEFAULTS.transient_s
     ana.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
                      default=steady, help="steady-state window, s "
@@ -52,6 +76,49 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                           "per finger in the data's order")
     ana.add_argument("--json", type=Path, metavar="OUT",
                      help="also write the numbers as JSON to OUT (its directory must exist)")
+
+
+def _names(text: str) -> tuple[str, ...]:
+    """Argument type: comma-separated names, none empty."""
+    names = tuple(n.strip() for n in text.split(","))
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"must be comma-separated names, got {text!r}")
+    return names
+
+
+def _finite_float(text: str) -> float:
+    """Argument type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _shift_to_step(data: analysis.ForceData, step_time_s: float | None) -> analysis.ForceData:
+    """`data` with its times shifted so that the target's step, at `step_time_s` s, is at 0.
+
+    Args:
+      data: the loaded forces.
+      step_time_s: the step's time in the record, s; None: it is at t = 0.
+
+    Raises:
+      InputError: if the step is outside the record, or the step-fit window
+        (`STEP_WINDOW_S` after the step) holds no sample of it.
+    """
+    t0, t1 = float(data.t[0]), float(data.t[-1])
+    if step_time_s is not None and not t0 <= step_time_s < t1:
+        raise InputError(f"--step-time {step_time_s:g}: must lie within the record of "
+                         f"{data.source}, [{t0:g}, {t1:g}) s")
+    t = data.t - (step_time_s or 0.0)
+    if t[0] >= STEP_WINDOW_S[1]:
+        raise InputError(f"{data.source}: the record spans {t0:g}-{t1:g} s, so the step fit's "
+                         f"window {STEP_WINDOW_S[0]:g}-{STEP_WINDOW_S[1]:g} s after the "
+                         "target's step (at t = 0) lies before it; give the step's time in "
+                         "the record with --step-time S")
+    return data if step_time_s is None else dataclasses.replace(data, t=t)
 
 
 def _check_filter(t: np.ndarray, filter_hz: float) -> None:
@@ -118,11 +185,19 @@ def _check_json_out(path: Path | None) -> None:
         raise InputError(f"--json {path}: directory {path.parent} is not writable")
 
 
+def _abbreviated(labels: Sequence[str], most: int = 6) -> list[str]:
+    """`labels`, with "..." for all but the first and last few of a long list."""
+    if len(labels) <= most:
+        return list(labels)
+    return [*labels[:most // 2], "...", *labels[-(most // 2):]]
+
+
 def analyze(args: argparse.Namespace) -> int:
     """Run ``analyze``: load, check everything, summarise, write the JSON, print the report."""
     _check_json_out(args.json)
     jacobian = _load_jacobian(args.jacobian)
-    data = analysis.load_forces(args.path)
+    data = _shift_to_step(analysis.load_forces(args.path, signal=args.signal,
+                                               fingers=args.fingers), args.step_time)
     for note in data.excluded:
         print(f"ipms-mj analyze: note: {note}", file=sys.stderr)
     analysis.window_slice(data.t, args.window_steady, name="--window-steady")
@@ -130,16 +205,26 @@ def analyze(args: argparse.Namespace) -> int:
     _check_filter(data.t, args.filter_hz)
     if jacobian is not None:
         _check_jacobian(jacobian, args.jacobian, data.agent_names)
-    target = data.target_force_n
+    if data.trial_labels is not None:
+        print(f"ipms-mj analyze: note: {args.path} has text trial labels: trials "
+              f"0-{len(data.trial_labels) - 1} are {', '.join(_abbreviated(data.trial_labels))} "
+              "(in order of first appearance; also in the JSON's input.trial_labels)",
+              file=sys.stderr)
+    target = data.target_force_n if args.target is None else args.target
     if target is None:
         target = config_mod.TaskConfig().target_force_n
         print(f"ipms-mj analyze: note: {args.path} gives no target_force_n; using "
               f"{target:g} N per finger (the default)", file=sys.stderr)
     settings = dataclasses.replace(ANALYSIS_DEFAULTS, steady_s=tuple(args.window_steady),
                                    transient_s=tuple(args.window_transient),
-                                   filter_hz=args.filter_hz, drop_outliers=args.drop_outliers)
+                                   filter_hz=args.filter_hz, drop_outliers=args.drop_outliers,
+                                   team_output=TeamOutput(args.team_output))
     summary = summarize_with(data.t, data.force, settings, target_force_n=target,
                        trial_ids=data.trial_ids, agent_names=data.agent_names, jacobian=jacobian)
+    summary[INPUT_KEY] = {"path": str(args.path), "signal": args.signal,
+                          "step_time_s": args.step_time or 0.0,
+                          "trial_labels": None if data.trial_labels is None
+                          else list(data.trial_labels)}
     if args.json is not None:  # first: a closed stdout must not lose the numbers
         write_json(args.json, summary)
     print(analysis.format_report(summary))
