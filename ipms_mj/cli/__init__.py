@@ -3,7 +3,8 @@
 Commands: ``config show``; ``simulate`` (one trial, on the apparatus by
 default, with its summary and a Rerun recording); ``batch`` (many trials and
 their ``summary.json``; a recording with ``--rrd``); ``analyze`` (the analyses
-of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
+of docs/analysis.md on a force file); ``export`` (a run's trials as CSV or
+.mat) and ``plot`` (a PNG of a run's batch); ``compare``, ``sweep`` and ``reproduce``
 (the ideal plant against the apparatus, docs/compare.md).
 
 Exit status: 0 success; 2 bad input, reported in one line before any long
@@ -23,7 +24,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, runs, study
+from ipms_mj.cli import analyze, export, plot, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -57,13 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
     runs.simulate_parser(sub)
     runs.batch_parser(sub)
     analyze.add_parser(sub)
+    export.add_parser(sub)
+    plot.add_parser(sub)
     study.add_parsers(sub)
     return parser
 
 
 _COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
-             "reproduce": study.run_reproduce}
+             "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,62 @@
+"""Reading a run directory back (``export``, ``plot``): the one place they load a run."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ipms_mj import trials as trials_mod
+from ipms_mj.cli.common import InputError
+
+TRIALS_NAME = "trials.npz"
+"""The trials file of a run directory (ipms_mj.trials)."""
+
+
+def load_run(directory: Path) -> trials_mod.Trials:
+    """The trials of the run in `directory` (what ``batch`` or ``simulate --out`` wrote).
+
+    The one function through which ``export`` and ``plot`` read a run: to read
+    a chunked store too (``DIR/trials.zarr``), make it call
+    ``ipms_mj.load_trials(directory)``.
+
+    Raises:
+      InputError: naming the directory, if it is not one or holds no readable run.
+    """
+    path = check_run_dir(directory)
+    try:
+        return trials_mod.load(path)
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
+        raise InputError(f"{path}: not a readable {TRIALS_NAME} ({err})") from None
+
+
+def check_run_dir(directory: Path) -> Path:
+    """The trials file of the run directory `directory`, if there is one (quick: no reading).
+
+    Raises:
+      InputError: naming the directory, if it is not one or holds no trials file.
+    """
+    if not directory.is_dir():
+        raise InputError(f"{directory}: not a directory (expected a run directory written by "
+                         "ipms-mj batch or simulate)")
+    path = directory / TRIALS_NAME
+    if not path.is_file():
+        raise InputError(f"{directory}: no {TRIALS_NAME} (expected a run directory written by "
+                         "ipms-mj batch or simulate)")
+    return path
+
+
+def agent_arrays(trials: trials_mod.Trials) -> list[str]:
+    """Names of the (ntrial, nstep, nagent) arrays of `trials`: signals, then plant extras."""
+    shape = (trials.ntrial, trials.nstep, trials.nagent)
+    return [*trials.signals, *(k for k, v in trials.extra.items() if np.shape(v) == shape)]
+
+
+def check_signals(names: list[str], trials: trials_mod.Trials, *, flag: str) -> None:
+    """Raise unless `names` are distinct (ntrial, nstep, nagent) arrays of `trials`."""
+    allowed = agent_arrays(trials)
+    unknown = [n for n in names if n not in allowed]
+    if unknown or len(set(names)) != len(names) or not names:
+        raise InputError(f"{flag} {','.join(names)}: must be distinct names among "
+                         f"{', '.join(allowed)}" + (f"; unknown: {unknown}" if unknown else ""))
