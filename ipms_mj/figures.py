@@ -49,6 +49,17 @@ def _figure(size_px: tuple[int, int], nrows: int = 1, ncols: int = 1, **kwargs) 
                         layout="constrained", squeeze=False, **kwargs)
 
 
+def _mosaic(size_px: tuple[int, int], mosaic: list[list[str]], **kwargs) -> tuple:
+    """A figure of exactly `size_px` pixels and its axes laid out by `mosaic` (see `_figure`).
+
+    Returns:
+      The figure and a dict of its axes by mosaic label ("." leaves a cell empty).
+    """
+    fig, axes = _figure(size_px)
+    axes[0, 0].remove()
+    return fig, fig.subplot_mosaic(mosaic, empty_sentinel=".", **kwargs)
+
+
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """Write `fig` as a PNG at `DPI` (no tight bounding box: the size stays exact) and close it."""
     path = Path(path)

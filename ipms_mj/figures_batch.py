@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ipms_mj.analysis import subspaces, ucm_across_trials
-from ipms_mj.figures import _figure, _save
+from ipms_mj.figures import _mosaic, _save
 from ipms_mj.trials import Trials
 
 BATCH_SIZE_PX = (1600, 2000)
@@ -63,43 +63,33 @@ def plot_batch(path: str | os.PathLike[str], trials: Trials, *, signal: str = "f
     t, nagent = trials.t, trials.nagent
     ncol = min(nagent, MAX_FINGER_COLUMNS)
     nfrow = -(-nagent // ncol)
-    fig, grid = _figure(size_px, 3 + nfrow, ncol, sharex=True,
+    cells = [f"finger{i}" if i < nagent else "." for i in range(nfrow * ncol)]
+    mosaic = [["team"] * ncol, ["zoom"] * ncol,
+              *(cells[r * ncol:(r + 1) * ncol] for r in range(nfrow)), ["ucm"] * ncol]
+    fig, axes = _mosaic(size_px, mosaic, sharex=True,
                         height_ratios=(1.0, 0.8, *[0.8] * nfrow, 0.9))
-    ax_team, ax_zoom, ax_ucm = (_merged_row(fig, grid, r, grid[2, 0]) for r in (0, 1, 2 + nfrow))
-    finger_axes = grid[2:2 + nfrow].reshape(-1)
+    ax_team, ax_zoom, ax_ucm = axes["team"], axes["zoom"], axes["ucm"]
+    finger_axes = [axes[f"finger{i}"] for i in range(nagent)]
 
     late = t >= min(ZOOM_AFTER_S, t[len(t) // 2])  # after the rise
     _team_panels(ax_team, ax_zoom, trials, force.mean(axis=2), late)
     _finger_panels(finger_axes, trials, force, ncol)
     _ucm_panel(ax_ucm, t, force, late)
-    for ax in grid[-1]:
-        ax.set_xlabel("time (s)")
+    ax_ucm.set_xlabel("time (s)")
 
-    for k, ax in enumerate((ax_team, ax_zoom, *finger_axes[:nagent], ax_ucm)):
+    for k, ax in enumerate((ax_team, ax_zoom, *finger_axes, ax_ucm)):
         if steady_window_s is not None:
             ax.axvspan(*steady_window_s, color="0.9", zorder=0, label=None if k else
                        f"steady window {steady_window_s[0]:g}-{steady_window_s[1]:g} s")
         ax.grid(alpha=0.3)
     ax_team.legend(loc="lower right", fontsize="small")
-    ax_ucm.legend(loc="center right", fontsize="small")  # between the two curves
+    if ax_ucm.get_legend_handles_labels()[0]:
+        ax_ucm.legend(loc="center right", fontsize="small")  # between the two curves
     ax_team.set_xlim(t[0], t[-1])
     fig.suptitle(title or f"'{signal}' of {len(rows)} trials"
                  + (f" ({trials.ntrial - len(rows)} failed, left out)"
                     if len(rows) < trials.ntrial else ""))
     return _save(fig, path)
-
-
-def _merged_row(fig, grid: np.ndarray, row: int, share):
-    """One axes spanning the whole `row` of the axes grid `grid` (which it replaces).
-
-    It shares its time axis with `share`, an axes of another row.
-    """
-    spec = grid[row, 0].get_subplotspec().get_gridspec()
-    for ax in grid[row]:
-        ax.remove()
-    merged = fig.add_subplot(spec[row, :], sharex=share)
-    grid[row, :] = merged
-    return merged
 
 
 def _team_panels(ax_team, ax_zoom, trials: Trials, team: np.ndarray, late: np.ndarray) -> None:
@@ -115,18 +105,15 @@ def _team_panels(ax_team, ax_zoom, trials: Trials, team: np.ndarray, late: np.nd
     ax_zoom.set_title(f"Team average, force axis zoomed (after {trials.t[late][0]:g} s)")
 
 
-def _finger_panels(axes: np.ndarray, trials: Trials, force: np.ndarray, ncol: int) -> None:
-    """One panel per finger of `force` (ntrial, nstep, nagent), N, on one force scale."""
-    nagent = trials.nagent
-    for ax in axes[nagent:]:
-        ax.set_visible(False)
-    for i, ax in enumerate(axes[:nagent]):
+def _finger_panels(axes: list, trials: Trials, force: np.ndarray, ncol: int) -> None:
+    """One panel (of `axes`) per finger of `force` (ntrial, nstep, nagent), N, on one scale."""
+    for i, ax in enumerate(axes):
         _mean_band(ax, trials.t, force[:, :, i], f"C{i}", "mean +- SD")
         ax.axhline(trials.target_force_n, color="0.4", linestyle=":", linewidth=1.0)
         ax.set_title(trials.agent_names[i])
-    low = min(ax.get_ylim()[0] for ax in axes[:nagent])
-    high = max(ax.get_ylim()[1] for ax in axes[:nagent])
-    for i, ax in enumerate(axes[:nagent]):
+    low = min(ax.get_ylim()[0] for ax in axes)
+    high = max(ax.get_ylim()[1] for ax in axes)
+    for i, ax in enumerate(axes):
         ax.set_ylim(low, high)
         if i % ncol:
             ax.tick_params(labelleft=False)
