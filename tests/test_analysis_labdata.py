@@ -149,3 +149,10 @@ def test_csv_that_is_not_utf8_errors(tmp_path):
     path = tmp_path / "latin.csv"
     path.write_bytes("trial,time,Kraft_m\u00fcde\n0,0,1\n".encode("latin-1"))
     _raises(r"latin.csv: not UTF-8 text", path)
+
+
+def test_decimal_commas_are_named(tmp_path):
+    path = tmp_path / "eu.csv"
+    path.write_text("trial;time;a;b\n0;0;1,5;2\n0;0,1;1,5;2\n")
+    _raises(r"eu.csv: column 'a' must hold numbers, got '1,5' at line 2 \(a decimal "
+            r"comma\? write numbers with a decimal point\)", path)

@@ -129,9 +129,20 @@ BAD = {
                        "the file's fingers"),
     "unknown signal": (lambda d, t: [d / "trials.npz", "--signal", "speed"],
                        "{d}/trials.npz: missing arrays ['speed']"),
+    "one finger": (lambda d, t: [d / "trials.npz", "--fingers", "a_index"],
+                   "{d}/trials.npz [force]: the analyses need at least 2 fingers (a task and "
+                   "its null space), got ['a_index']"),
+    "v7.3 .mat": (lambda d, t: [_v73(t)], "{t}/v73.mat: a MATLAB v7.3 (HDF5) file"),
     "signal of a CSV": (lambda d, t: [_csv(t), "--signal", "measured"],
                         "{t}/x.csv: --signal 'measured': this CSV holds one signal"),
 }
+
+
+def _v73(tmp_path):
+    """A file with the header of a MATLAB v7.3 file (version field 0x0200)."""
+    path = tmp_path / "v73.mat"
+    path.write_bytes(b"MATLAB 7.3 MAT-file".ljust(116) + b"\0" * 8 + b"\x00\x02IM" + b"\0" * 512)
+    return path
 
 
 def _csv(tmp_path):
@@ -243,7 +254,7 @@ def test_plot_writes_a_png_of_the_batch(capsys, tmp_path, batch_dir):
     image = matplotlib.image.imread(tmp_path / "b.png")  # (height, width, RGBA) in [0, 1]
     ink = (image[:, :, :3] < 0.8).any(axis=2).mean()
     # Lines, bands, text and grey steady windows, on a white background: neither empty
-    # nor a filled block (the default 182-trial figure has about 15 %).
+    # nor a filled block (the default figure of a 182-trial batch has 8.6 %).
     assert 0.03 < ink < 0.6, ink
 
 

@@ -177,8 +177,16 @@ def _first_bad_cell(path: Path, sep: str, header: list[str], numeric: list[int],
                 try:
                     float(row[col])
                 except ValueError:
-                    hint = "" if fingers_given or header[col] == TIME_COLUMN else (
-                        " (not a finger? choose the finger columns with --fingers)")
+                    hint = _hint(row[col], header[col] == TIME_COLUMN or fingers_given)
                     return (f"column {header[col]!r} must hold numbers, got {row[col]!r} at "
                             f"line {line}{hint}")
     return None
+
+
+def _hint(cell: str, chosen: bool) -> str:
+    """Why a cell may not be a number: a decimal comma, or (unless `chosen`) not a finger."""
+    try:
+        float(cell.replace(",", "."))
+    except ValueError:
+        return "" if chosen else " (not a finger? choose the finger columns with --fingers)"
+    return " (a decimal comma? write numbers with a decimal point)"

@@ -198,6 +198,9 @@ def analyze(args: argparse.Namespace) -> int:
     jacobian = _load_jacobian(args.jacobian)
     data = _shift_to_step(analysis.load_forces(args.path, signal=args.signal,
                                                fingers=args.fingers), args.step_time)
+    if len(data.agent_names) < 2:
+        raise InputError(f"{data.source}: the analyses need at least 2 fingers (a task and "
+                         f"its null space), got {list(data.agent_names)}")
     for note in data.excluded:
         print(f"ipms-mj analyze: note: {note}", file=sys.stderr)
     analysis.window_slice(data.t, args.window_steady, name="--window-steady")
