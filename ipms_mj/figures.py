@@ -1,5 +1,8 @@
 """PNG figures of a plant comparison and of a sweep: the only module that imports matplotlib.
 
+`ipms_mj.figures_batch` (``ipms-mj plot``) draws through its `_mosaic` and
+`_save` helpers, so it needs no matplotlib import of its own.
+
 Headless: the Agg backend is selected on import. Every function draws one
 figure of `size_px` pixels (default `SIZE_PX` = 1600 x 1000 at `DPI` = 200),
 writes it atomically and returns its path. Inputs are `Trials` batches and
