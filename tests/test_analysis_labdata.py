@@ -132,6 +132,8 @@ def test_bad_mat_files_error(tmp_path):
             _mat(tmp_path / "m.mat", t=t, force=force, target_force_n=[5.0, 5.0]))
     _raises(r"m.mat: variable 'agent_names' must be a cell array of char vectors or a char "
             r"matrix", _mat(tmp_path / "m.mat", t=t, force=force, agent_names=[1, 2, 3, 4]))
+    _raises(r"m.mat: array 'trial_index' must have shape \(3,\) like the trials of 'force', "
+            r"got \(2,\)", _mat(tmp_path / "m.mat", t=t, force=force, trial_index=[1, 2]))
     (tmp_path / "junk.mat").write_bytes(b"not a mat file at all" * 10)
     _raises(r"junk.mat: not a readable .mat file", tmp_path / "junk.mat")
 

@@ -222,7 +222,7 @@ EXPORT_BAD = {
                      "{t}/none: not a directory (expected a run directory"),
     "no trials": (lambda d, t: [t, "--to", "csv"], "{t}: no trials.npz"),
     "extension": (lambda d, t: [d, "--to", "mat", "--out", t / "x.csv"],
-                  "--out {t}/x.csv: must end in .mat for --to mat"),
+                  "--out {t}/x.csv: must end in .mat"),
     "out directory": (lambda d, t: [d, "--to", "csv", "--out", t / "no" / "x.csv"],
                       "--out {t}/no/x.csv: directory {t}/no does not exist"),
     "signals": (lambda d, t: [d, "--to", "csv", "--out", t / "x.csv", "--signals", "force,speed"],

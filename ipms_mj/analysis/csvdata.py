@@ -148,9 +148,10 @@ def _trial_numbers(path: Path, labels: np.ndarray) -> tuple:
         numbers = labels.astype(np.float64)
     except ValueError:
         names, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
-        rank = np.argsort(np.argsort(first))  # order of first appearance
-        return tuple(range(len(names))), tuple(str(n) for n in names[np.argsort(first)]), \
-            rank[inverse]
+        by_appearance = np.argsort(first)
+        rank = np.argsort(by_appearance)  # each sorted name's place in order of appearance
+        text = tuple(str(n) for n in names[by_appearance])
+        return tuple(range(len(names))), text, rank[inverse]
     if not np.array_equal(numbers, np.round(numbers)):
         row = int(np.flatnonzero(numbers != np.round(numbers))[0])
         raise AnalysisError(f"{path}: column 'trial' must hold integers, got {numbers[row]} "

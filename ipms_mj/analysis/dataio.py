@@ -199,11 +199,12 @@ def _from_arrays(path: Path, signal: str, arrays: dict[str, np.ndarray]) -> Forc
         raise AnalysisError(f"{path}: array {signal!r} must have shape (ntrial, nstep, "
                             f"nagent), got {force.shape}")
     ntrial, _, nagent = force.shape
+    for name in ("trial_index", "failed"):
+        if name in arrays and np.shape(arrays[name]) != (ntrial,):
+            raise AnalysisError(f"{path}: array {name!r} must have shape ({ntrial},) like the "
+                                f"trials of {signal!r}, got {np.shape(arrays[name])}")
     ids = tuple(int(i) for i in arrays.get("trial_index", np.arange(ntrial)))
     failed = np.asarray(arrays.get("failed", np.zeros(ntrial, dtype=bool)), dtype=bool)
-    if failed.shape != (ntrial,):
-        raise AnalysisError(f"{path}: array 'failed' must have shape ({ntrial},), got "
-                            f"{failed.shape}")
     excluded = tuple(f"trial {ids[k]} failed in simulation (array 'failed'): left out"
                      for k in np.flatnonzero(failed))
     if failed.all():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -12,11 +11,11 @@ import scipy.io
 
 from ipms_mj.atomic import atomic_open
 from ipms_mj.cli.common import InputError
-from ipms_mj.cli.rundir import check_run_dir, check_signals, load_run
+from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
 from ipms_mj.trials import AGENT_SIGNALS, Trials
 
 FORMATS = ("csv", "mat")
-"""Values of ``--to``; each is also the output file's extension."""
+"""Values of ``--to``; each is also the output file's extension (analyze goes by it)."""
 CSV_FLOAT = "%.17g"
 """Number format of the CSV: 17 significant digits read back to the same float64."""
 
@@ -36,24 +35,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                           f"for mat every array of trials.npz: {', '.join(AGENT_SIGNALS)}, ...)")
 
 
-def _out_path(args: argparse.Namespace) -> Path:
-    """The file to write, checked: ``--out`` or DIR/trials.<format>."""
-    out = args.out if args.out is not None else args.directory / f"trials.{args.to}"
-    if out.suffix.lower() != f".{args.to}":
-        raise InputError(f"--out {out}: must end in .{args.to} for --to {args.to} "
-                         "(analyze tells formats by their extension)")
-    if out.is_dir():
-        raise InputError(f"--out {out}: is a directory")
-    if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
-        raise InputError(f"--out {out}: directory {out.parent} does not exist or is not "
-                         "writable")
-    return out
-
-
 def export(args: argparse.Namespace) -> int:
     """Run ``export``: read the run, check the signals, write the file."""
     check_run_dir(args.directory)
-    out = _out_path(args)
+    out = check_out_file(args.out if args.out is not None
+                         else args.directory / f"trials.{args.to}", f".{args.to}")
     trials = load_run(args.directory)
     signals = None if args.signals is None else [s.strip() for s in args.signals.split(",")]
     if signals is not None:

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 from ipms_mj import config as config_mod
 from ipms_mj.cli.common import InputError, positive_int
-from ipms_mj.cli.rundir import check_run_dir, check_signals, load_run
+from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
 from ipms_mj.figures_batch import BATCH_SIZE_PX, plot_batch
 
 PLOT_NAME = "batch.png"
@@ -47,11 +46,8 @@ def _steady_window(directory: Path) -> tuple[float, float]:
 def plot(args: argparse.Namespace) -> int:
     """Run ``plot``: check the arguments, read the run, draw the PNG."""
     check_run_dir(args.directory)
-    out = args.out if args.out is not None else args.directory / PLOT_NAME
-    if out.suffix.lower() != ".png":
-        raise InputError(f"--out {out}: must end in .png")
-    if out.is_dir() or not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
-        raise InputError(f"--out {out}: must be a file in an existing, writable directory")
+    out = check_out_file(args.out if args.out is not None else args.directory / PLOT_NAME,
+                         ".png")
     if min(args.size) < 100:
         raise InputError(f"--size {args.size[0]} {args.size[1]}: must be at least 100 100 "
                          "pixels")

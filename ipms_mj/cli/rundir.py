@@ -1,7 +1,8 @@
-"""Reading a run directory back (``export``, ``plot``): the one place they load a run."""
+"""Run directories read back (``export``, ``plot``): the one place they load a run."""
 
 from __future__ import annotations
 
+import os
 import zipfile
 from pathlib import Path
 
@@ -60,3 +61,19 @@ def check_signals(names: list[str], trials: trials_mod.Trials, *, flag: str) -> 
     if unknown or len(set(names)) != len(names) or not names:
         raise InputError(f"{flag} {','.join(names)}: must be distinct names among "
                          f"{', '.join(allowed)}" + (f"; unknown: {unknown}" if unknown else ""))
+
+
+def check_out_file(path: Path, suffix: str) -> Path:
+    """`path` (``--out``), if it ends in `suffix` and its directory exists and is writable.
+
+    Raises:
+      InputError: naming ``--out`` and what is wrong.
+    """
+    if path.suffix.lower() != suffix:
+        raise InputError(f"--out {path}: must end in {suffix}")
+    if path.is_dir():
+        raise InputError(f"--out {path}: is a directory")
+    if not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
+        raise InputError(f"--out {path}: directory {path.parent} does not exist or is not "
+                         "writable")
+    return path
