@@ -8,7 +8,9 @@ response and the target, per-sample UCM/ORT components, the beam angle, and
 with a MuJoCo model the apparatus in 3D with force arrows at the pads; one
 ``sim_time`` timeline (seconds, duration type), and a default blueprint (a tab
 per plant) saved in the file. `check_writable` fails fast on a
-path that cannot be written.
+path that cannot be written. `open_live` starts a live view (a viewer spawned
+here, one already running, or a web viewer served by this process) whose
+gRPC URLs `record_plants(live_urls=)` streams to besides the file.
 
 Entity paths, below ``<prefix>trial_<id>/`` for each recorded trial (``id``
 its `Trials.trial_index`; see `ipms_mj.record.paths` and docs/recording.md):
@@ -26,18 +28,22 @@ its `Trials.trial_index`; see `ipms_mj.record.paths` and docs/recording.md):
 from __future__ import annotations
 
 from ipms_mj.record.blueprint import PlantLayout, default_blueprint
+from ipms_mj.record.live import LiveView, open_live
 from ipms_mj.record.paths import TrialPaths
 from ipms_mj.record.recording import PlantPart, record_plants, record_trials
-from ipms_mj.record.stream import check_writable
+from ipms_mj.record.stream import LiveStreamError, check_writable
 from ipms_mj.record.timeline import SIM_TIME
 
 __all__ = [
     "SIM_TIME",
+    "LiveStreamError",
+    "LiveView",
     "PlantLayout",
     "PlantPart",
     "TrialPaths",
     "check_writable",
     "default_blueprint",
+    "open_live",
     "record_plants",
     "record_trials",
 ]

@@ -189,6 +189,7 @@ def record_plants(
     display_rate_hz: float = 100.0,
     steady_window_s: tuple[float, float] = (16.0, 23.0),
     recording_id: str | None = None,
+    live_urls: Sequence[str] = (),
 ) -> Path:
     """Write one Rerun recording of several plants' trials, atomically.
 
@@ -207,11 +208,15 @@ def record_plants(
         part's default UCM/ORT reference when fewer than two of its trials
         did not fail.
       recording_id: rerun recording id; None makes a random one.
+      live_urls: gRPC URLs of live viewers that get the recording too, as it
+        is logged (`ipms_mj.record.live.open_live`).
 
     Returns:
       `path`, complete.
 
     Raises:
+      LiveStreamError: once `path` is complete, if a live viewer did not
+        take the whole recording.
       ValueError: before anything is written, if `path` cannot be written,
         `parts` is empty, two prefixes name the same root, or an argument does
         not fit its part's trials (the message names it, and with several
@@ -220,7 +225,8 @@ def record_plants(
     path = check_writable(path)
     plans = _plans(parts, display_rate_hz=display_rate_hz, steady_window_s=steady_window_s)
     blueprint = default_blueprint([plan.layout for plan in plans])
-    with atomic_recording(path, blueprint=blueprint, recording_id=recording_id) as rec:
+    with atomic_recording(path, blueprint=blueprint, recording_id=recording_id,
+                          live_urls=live_urls) as rec:
         for plan in plans:
             _log_plan(rec, plan)
     return path
@@ -240,6 +246,7 @@ def record_trials(
     pad_sites: Mapping[str, str] | None = None,
     steady_window_s: tuple[float, float] = (16.0, 23.0),
     recording_id: str | None = None,
+    live_urls: Sequence[str] = (),
 ) -> Path:
     """Write a complete Rerun recording of some trials of one plant, atomically.
 
@@ -270,15 +277,19 @@ def record_trials(
       steady_window_s: (start, end) of the steady-state window, s, for the
         default UCM/ORT reference when fewer than two trials did not fail.
       recording_id: rerun recording id; None makes a random one.
+      live_urls: gRPC URLs of live viewers that get the recording too.
 
     Returns:
       `path`, complete.
 
     Raises:
+      LiveStreamError: once `path` is complete, if a live viewer did not
+        take the whole recording.
       ValueError: before anything is written, if `path` cannot be written or
         an argument does not fit `trials` (the message names it).
     """
     part = PlantPart(prefix=clean_prefix(prefix), trials=trials, trial_ids=tuple(trial_ids),
                      model=model, qpos=qpos, pad_force=pad_force, ucm=ucm, pad_sites=pad_sites)
     return record_plants(path, [part], display_rate_hz=display_rate_hz,
-                         steady_window_s=steady_window_s, recording_id=recording_id)
+                         steady_window_s=steady_window_s, recording_id=recording_id,
+                         live_urls=live_urls)

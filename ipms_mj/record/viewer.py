@@ -33,7 +33,8 @@ from rerun.experimental import ViewerClient
 from ipms_mj.atomic import atomic_open
 from ipms_mj.record.timeline import SIM_TIME
 
-_HOST = "127.0.0.1"
+HOST = "127.0.0.1"
+"""The loopback address every viewer and server of ipms-mj binds to."""
 _POLL_S = 0.1
 _MAX_SHOTS = 40
 _STOP_TIMEOUT_S = 5.0
@@ -58,9 +59,19 @@ def missing_system_deps() -> list[str]:
     return missing
 
 
+def viewer_binary() -> Path:
+    """The ``rerun`` executable bundled with rerun-sdk (found also when the venv is not on PATH)."""
+    return Path(rerun_cli.__file__).parent / "rerun"
+
+
+def grpc_url(host: str, port: int) -> str:
+    """The gRPC URL of a viewer or proxy listening at `host`:`port`."""
+    return f"rerun+http://{host}:{port}/proxy"
+
+
 def _free_port() -> int:
     with socket.socket() as sock:
-        sock.bind((_HOST, 0))
+        sock.bind((HOST, 0))
         return sock.getsockname()[1]
 
 
@@ -79,8 +90,8 @@ def _headless_viewer(width: int, height: int, workdir: Path, deadline: float
     log_path = workdir / "viewer.log"
     env = dict(os.environ, RERUN_APP_ONLY="true", XDG_RUNTIME_DIR=str(workdir))
     env.setdefault("RUST_LOG", "error")  # fewer start-up notifications over the views
-    command = [str(Path(rerun_cli.__file__).parent / "rerun"), "--headless",
-               "--bind", _HOST, "--port", str(port), "--window-size", f"{width}x{height}",
+    command = [str(viewer_binary()), "--headless",
+               "--bind", HOST, "--port", str(port), "--window-size", f"{width}x{height}",
                "--hide-welcome-screen"]
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
@@ -88,7 +99,7 @@ def _headless_viewer(width: int, height: int, workdir: Path, deadline: float
     try:
         while True:
             try:
-                client = ViewerClient.connect(f"rerun+http://{_HOST}:{port}/proxy")
+                client = ViewerClient.connect(grpc_url(HOST, port))
                 client.get_state()
                 break
             except (ConnectionError, RuntimeError):

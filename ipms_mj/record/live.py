@@ -1,0 +1,199 @@
+"""Live views of a recording besides its file: a viewer spawned here, one elsewhere, a web viewer.
+
+`open_live` checks the request and starts what it needs before the
+simulation, so that a bad URL, a taken port or a missing viewer fails first
+(ValueError naming the command-line flag). It returns a `LiveView`: the
+gRPC URLs that `record_plants` streams the recording to, besides the file
+(``live_urls=``), and for ``--serve-web`` the servers to keep running with
+`LiveView.serve`.
+
+- spawn: `rerun.spawn` starts the viewer bundled with rerun-sdk on this
+  machine, listening on 127.0.0.1:`SPAWN_PORT` (a viewer already listening
+  there is reused, as rerun does); it needs a display.
+- connect: a viewer (or ``rerun --serve-grpc`` proxy) already listening at a
+  ``rerun+http://HOST:PORT/proxy`` URL, e.g. through an ssh tunnel to the
+  researcher's desktop; the port is probed first.
+- serve-web: this process hosts a gRPC proxy on 127.0.0.1:PORT+1
+  (`rerun.GrpcServerSink`, which buffers what it receives for viewers that
+  connect later) and rerun's web viewer on PORT (`rerun.serve_web_viewer`;
+  rerun binds it on every interface, the data stays on loopback). The
+  servers belong to their own recording stream, so they outlive the
+  recording's stream, which is closed to finish the file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import socket
+import sys
+import time
+import urllib.parse
+
+import rerun as rr
+
+from ipms_mj.record.stream import APPLICATION_ID
+from ipms_mj.record.viewer import HOST, grpc_url, viewer_binary
+
+SPAWN_PORT = 9876
+"""Port of the viewer `--spawn` starts (or reuses): rerun's default."""
+
+_SCHEMES = ("rerun", "rerun+http", "rerun+https")
+_PROBE_TIMEOUT_S = 3.0
+
+
+def _probe(host: str, port: int) -> bool:
+    """Whether something accepts TCP connections at `host`:`port`."""
+    try:
+        with socket.create_connection((host, port), timeout=_PROBE_TIMEOUT_S):
+            return True
+    except OSError:
+        return False
+
+
+def check_connect_url(url: str) -> str:
+    """`url`, once it is a viewer's gRPC URL and something listens there.
+
+    Raises:
+      ValueError: naming ``--connect``, if `url` is not
+        ``rerun+http://HOST:PORT/proxy`` (or ``rerun://``, ``rerun+https://``)
+        with an explicit port, or nothing accepts connections at HOST:PORT.
+    """
+    form = "rerun+http://HOST:PORT/proxy, e.g. rerun+http://127.0.0.1:9876/proxy"
+    parts = urllib.parse.urlsplit(url)
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if (parts.scheme not in _SCHEMES or not parts.hostname or port is None or port < 1
+            or parts.path != "/proxy" or parts.query or parts.fragment):
+        raise ValueError(f"--connect: expected {form}, got {url!r}")
+    if not _probe(parts.hostname, port):
+        raise ValueError(f"--connect {url}: no viewer is listening at {parts.hostname}:{port} "
+                         "(start one there with 'rerun', or open the ssh tunnel first)")
+    return url
+
+
+def _check_free(port: int, host: str, what: str) -> None:
+    """Raise ValueError naming ``--serve-web`` unless `port` can be bound on `host`."""
+    with socket.socket() as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as rerun's servers bind
+        try:
+            sock.bind((host, port))
+        except OSError as err:
+            raise ValueError(f"--serve-web: port {port} ({what}) cannot be used on {host}: "
+                             f"{err.strerror}") from None
+
+
+def _check_display() -> None:
+    """Raise ValueError naming ``--spawn`` when a Linux machine has no display."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        raise ValueError("--spawn: no display (DISPLAY and WAYLAND_DISPLAY are unset); on a "
+                         "headless machine use --serve-web PORT or --connect URL")
+
+
+def spawn_viewer() -> str:
+    """Start the bundled viewer on 127.0.0.1:`SPAWN_PORT` (or reuse one there); its URL.
+
+    Raises:
+      ValueError: naming ``--spawn``, if there is no display, no viewer
+        binary, or the viewer does not start listening.
+    """
+    _check_display()
+    stream = rr.RecordingStream(APPLICATION_ID)  # rerun.spawn does nothing without a stream
+    try:
+        rr.spawn(port=SPAWN_PORT, connect=False, hide_welcome_screen=True,
+                 executable_path=str(viewer_binary()), recording=stream)
+    except RuntimeError as err:
+        raise ValueError(f"--spawn: {err}") from None
+    if not _probe(HOST, SPAWN_PORT):
+        raise ValueError(f"--spawn: the viewer did not start listening on {HOST}:{SPAWN_PORT} "
+                         "(its messages are above)")
+    return grpc_url(HOST, SPAWN_PORT)
+
+
+class WebViewer:
+    """Rerun's web viewer on `port` and a gRPC proxy on 127.0.0.1:`port` + 1, in this process.
+
+    Attributes:
+      port: the web viewer's HTTP port.
+      grpc_url: the proxy's URL, where the recording is streamed.
+      page_url: the address to open in a browser.
+    """
+
+    def __init__(self, port: int):
+        """Check both ports, then start both servers.
+
+        Raises:
+          ValueError: naming ``--serve-web``, if `port` is not in 1 .. 65534
+            or either port cannot be bound.
+        """
+        if not 1 <= port <= 65534:
+            raise ValueError(f"--serve-web: PORT must be in 1 .. 65534 (PORT + 1 serves the "
+                             f"data), got {port}")
+        _check_free(port, "0.0.0.0", "the web viewer")  # noqa: S104 (where rerun binds it)
+        _check_free(port + 1, HOST, "the viewer's data, PORT + 1")
+        self.port = port
+        self._stream = rr.RecordingStream(APPLICATION_ID)
+        sink = rr.GrpcServerSink(bind_ip=HOST, port=port + 1)
+        try:
+            self._stream.set_sinks(sink)
+            rr.serve_web_viewer(web_port=port, open_browser=False)
+        except RuntimeError as err:
+            self.close()
+            raise ValueError(f"--serve-web {port}: {err}") from None
+        self.grpc_url = sink.uri
+        self.page_url = (f"http://{HOST}:{port}/?url="
+                         f"{urllib.parse.quote(self.grpc_url, safe='')}")
+
+    def serve(self, seconds: float | None) -> None:
+        """Keep serving for `seconds` (None: until Ctrl-C); Ctrl-C ends it early."""
+        end = None if seconds is None else time.monotonic() + seconds
+        with contextlib.suppress(KeyboardInterrupt):
+            while end is None or (left := end - time.monotonic()) > 0:
+                time.sleep(0.2 if end is None else min(0.2, left))
+
+    def close(self) -> None:
+        """Stop the gRPC proxy (the web page's server stops with the process)."""
+        self._stream.disconnect()
+
+
+@dataclasses.dataclass
+class LiveView:
+    """Where a recording is shown while it is written.
+
+    Attributes:
+      urls: gRPC URLs to stream the recording to (``record_plants(live_urls=)``).
+      web: the web viewer being served, or None.
+    """
+
+    urls: tuple[str, ...]
+    web: WebViewer | None = None
+
+
+def open_live(*, spawn: bool = False, connect: str | None = None,
+              serve_web: int | None = None) -> LiveView | None:
+    """Check and start the live view asked for (at most one); None when none is.
+
+    Args:
+      spawn: start (or reuse) a viewer on this machine.
+      connect: the gRPC URL of a viewer already running.
+      serve_web: HTTP port of a web viewer served by this process.
+
+    Raises:
+      ValueError: naming the flag (``--spawn``, ``--connect``,
+        ``--serve-web``), when the request is malformed or cannot be served.
+    """
+    asked = [spawn, connect is not None, serve_web is not None]
+    if sum(asked) > 1:
+        raise ValueError("--spawn, --connect and --serve-web: give at most one")
+    if spawn:
+        return LiveView((spawn_viewer(),))
+    if connect is not None:
+        return LiveView((check_connect_url(connect),))
+    if serve_web is not None:
+        web = WebViewer(serve_web)
+        return LiveView((web.grpc_url,), web)
+    return None
