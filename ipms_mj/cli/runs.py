@@ -18,11 +18,14 @@ from ipms_mj.cli.common import (
     InputError,
     Progress,
     checked_rrd,
+    live_args,
+    live_view,
     nonnegative_int,
     positive_int,
     prepare_out,
     resolve_config,
     run_args,
+    serve_live,
     write_recording,
 )
 from ipms_mj.compare.checks import check_analysis_settings
@@ -40,6 +43,7 @@ def simulate_parser(sub: argparse._SubParsersAction) -> None:
     rrd.add_argument("--rrd", type=Path, metavar="PATH",
                      help=f"write the recording to PATH instead (default: DIR/{RECORDING_NAME})")
     rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    live_args(sim)
     run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
 
 
@@ -58,6 +62,7 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
                        help="also write a Rerun recording of some trials to PATH")
     batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
                        help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
+    live_args(batch)
     run_args(batch, default_out="runs/batch")
 
 
@@ -141,11 +146,13 @@ def simulate(args: argparse.Namespace) -> int:
     check_analysis_settings(cfg)  # summary.json is written after the simulation
     out = prepare_out(args.out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    live = live_view(args, rrd)
     trials, wall_s = _run(cfg, args, 1, 1)
     _write_run(out, trials, cfg, args, wall_s)
     write_summary(out, trials, cfg, command="simulate")
     if rrd is not None:
-        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()))
+        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()), live)
+    serve_live(live, args)
     return _exit_status(trials)
 
 
@@ -156,9 +163,11 @@ def batch(args: argparse.Namespace) -> int:
     rrd_ids = _rrd_trial_ids(args)
     out = prepare_out(args.out)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
+    live = live_view(args, rrd)
     trials, wall_s = _run(cfg, args, args.trials, args.chunk)
     _write_run(out, trials, cfg, args, wall_s)
     write_summary(out, trials, cfg)
     if rrd is not None:
-        write_recording(rrd, trials, cfg, rrd_ids)
+        write_recording(rrd, trials, cfg, rrd_ids, live)
+    serve_live(live, args)
     return _exit_status(trials)

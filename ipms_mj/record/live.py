@@ -2,10 +2,9 @@
 
 `open_live` checks the request and starts what it needs before the
 simulation, so that a bad URL, a taken port or a missing viewer fails first
-(ValueError naming the command-line flag). It returns a `LiveView`: the
-gRPC URLs that `record_plants` streams the recording to, besides the file
-(``live_urls=``), and for ``--serve-web`` the servers to keep running with
-`LiveView.serve`.
+(ValueError naming the command-line flag). It returns a `LiveView`, which
+`record_plants(live=)` streams the recording to besides the file: gRPC URLs,
+and for ``--serve-web`` the servers to keep running (`WebViewer.serve`).
 
 - spawn: `rerun.spawn` starts the viewer bundled with rerun-sdk on this
   machine, listening on 127.0.0.1:`SPAWN_PORT` (a viewer already listening
@@ -30,6 +29,7 @@ import socket
 import sys
 import time
 import urllib.parse
+import uuid
 
 import rerun as rr
 
@@ -102,7 +102,7 @@ def spawn_viewer() -> str:
         binary, or the viewer does not start listening.
     """
     _check_display()
-    stream = rr.RecordingStream(APPLICATION_ID)  # rerun.spawn does nothing without a stream
+    stream = rr.RecordingStream(APPLICATION_ID, send_properties=False)  # spawn needs one
     try:
         rr.spawn(port=SPAWN_PORT, connect=False, hide_welcome_screen=True,
                  executable_path=str(viewer_binary()), recording=stream)
@@ -121,6 +121,7 @@ class WebViewer:
       port: the web viewer's HTTP port.
       grpc_url: the proxy's URL, where the recording is streamed.
       page_url: the address to open in a browser.
+      recording_id: the rerun recording id the streamed recording must have.
     """
 
     def __init__(self, port: int):
@@ -136,7 +137,11 @@ class WebViewer:
         _check_free(port, "0.0.0.0", "the web viewer")  # noqa: S104 (where rerun binds it)
         _check_free(port + 1, HOST, "the viewer's data, PORT + 1")
         self.port = port
-        self._stream = rr.RecordingStream(APPLICATION_ID)
+        # The proxy announces its stream's recording: it must be the recording's own id, or
+        # viewers list an empty recording beside it. This stream logs nothing itself.
+        self.recording_id = uuid.uuid4().hex
+        self._stream = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id,
+                                          send_properties=False)
         sink = rr.GrpcServerSink(bind_ip=HOST, port=port + 1)
         try:
             self._stream.set_sinks(sink)
@@ -165,12 +170,17 @@ class LiveView:
     """Where a recording is shown while it is written.
 
     Attributes:
-      urls: gRPC URLs to stream the recording to (``record_plants(live_urls=)``).
+      urls: gRPC URLs to stream the recording to.
       web: the web viewer being served, or None.
     """
 
     urls: tuple[str, ...]
     web: WebViewer | None = None
+
+    @property
+    def recording_id(self) -> str | None:
+        """The rerun recording id the recording must have (None: any)."""
+        return None if self.web is None else self.web.recording_id
 
 
 def open_live(*, spawn: bool = False, connect: str | None = None,

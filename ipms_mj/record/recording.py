@@ -14,6 +14,7 @@ import rerun as rr
 
 from ipms_mj.record.apparatus import display_frames, eye_controls, log_apparatus, pad_site_ids
 from ipms_mj.record.blueprint import PlantLayout, default_blueprint
+from ipms_mj.record.live import LiveView
 from ipms_mj.record.paths import TrialPaths, clean_prefix
 from ipms_mj.record.series import log_series
 from ipms_mj.record.stream import atomic_recording, check_writable
@@ -189,7 +190,7 @@ def record_plants(
     display_rate_hz: float = 100.0,
     steady_window_s: tuple[float, float] = (16.0, 23.0),
     recording_id: str | None = None,
-    live_urls: Sequence[str] = (),
+    live: LiveView | None = None,
 ) -> Path:
     """Write one Rerun recording of several plants' trials, atomically.
 
@@ -207,9 +208,10 @@ def record_plants(
       steady_window_s: (start, end) of the steady-state window, s, for a
         part's default UCM/ORT reference when fewer than two of its trials
         did not fail.
-      recording_id: rerun recording id; None makes a random one.
-      live_urls: gRPC URLs of live viewers that get the recording too, as it
-        is logged (`ipms_mj.record.live.open_live`).
+      recording_id: rerun recording id; None makes a random one (or takes
+        `live`'s, which a served web viewer needs).
+      live: live viewers (`ipms_mj.record.live.open_live`) that get the
+        recording too, as it is logged.
 
     Returns:
       `path`, complete.
@@ -225,8 +227,10 @@ def record_plants(
     path = check_writable(path)
     plans = _plans(parts, display_rate_hz=display_rate_hz, steady_window_s=steady_window_s)
     blueprint = default_blueprint([plan.layout for plan in plans])
+    if recording_id is None and live is not None:
+        recording_id = live.recording_id
     with atomic_recording(path, blueprint=blueprint, recording_id=recording_id,
-                          live_urls=live_urls) as rec:
+                          live_urls=() if live is None else live.urls) as rec:
         for plan in plans:
             _log_plan(rec, plan)
     return path
@@ -246,7 +250,7 @@ def record_trials(
     pad_sites: Mapping[str, str] | None = None,
     steady_window_s: tuple[float, float] = (16.0, 23.0),
     recording_id: str | None = None,
-    live_urls: Sequence[str] = (),
+    live: LiveView | None = None,
 ) -> Path:
     """Write a complete Rerun recording of some trials of one plant, atomically.
 
@@ -277,7 +281,7 @@ def record_trials(
       steady_window_s: (start, end) of the steady-state window, s, for the
         default UCM/ORT reference when fewer than two trials did not fail.
       recording_id: rerun recording id; None makes a random one.
-      live_urls: gRPC URLs of live viewers that get the recording too.
+      live: live viewers that get the recording too (as in `record_plants`).
 
     Returns:
       `path`, complete.
@@ -292,4 +296,4 @@ def record_trials(
                      model=model, qpos=qpos, pad_force=pad_force, ucm=ucm, pad_sites=pad_sites)
     return record_plants(path, [part], display_rate_hz=display_rate_hz,
                          steady_window_s=steady_window_s, recording_id=recording_id,
-                         live_urls=live_urls)
+                         live=live)
