@@ -119,19 +119,21 @@ def receiver(tmp_path):
         stop(proc.pid)
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate"],  # the apparatus: 3D too
-    ["batch", "--plant", "ideal", "--trials", "3", "--rrd-trials", "0", "2"],
+@pytest.mark.parametrize(("command", "roots"), [
+    (["simulate"], {"trial_0"}),  # the apparatus: 3D too
+    (["batch", "--plant", "ideal", "--trials", "3", "--rrd-trials", "0", "2"],
+     {"trial_0", "trial_2"}),
+    (["compare", "--trials", "2"], {"ideal", "apparatus"}),
 ])
-def test_connect_streams_the_recording_to_a_running_viewer(tmp_path, receiver, command, capsys):
+def test_connect_streams_the_recording_to_a_running_viewer(tmp_path, receiver, command, roots,
+                                                           capsys):
     url, saved = receiver
     out, rrd = tmp_path / "run", tmp_path / "run.rrd"
     assert cli.main([*command, "--out", str(out), "--rrd", str(rrd), "--connect", url,
                      *SHORT]) == 0
     assert f"streamed to {url}" in capsys.readouterr().out
     expected = scalars(rrd)
-    roots = {entity.split("/")[1] for entity in expected}
-    assert roots == ({"trial_0"} if command == ["simulate"] else {"trial_0", "trial_2"})
+    assert {entity.split("/")[1] for entity in expected} == roots
     assert received(saved, expected) == expected
 
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -220,7 +221,7 @@ def live_view(args: argparse.Namespace, rrd: Path | None) -> LiveView | None:
         return None
     if rrd is None:
         raise InputError(f"{flag}: a live view shows the run's recording, and this run writes "
-                         "none (simulate: drop --no-rrd; batch: give --rrd PATH)")
+                         "none (drop --no-rrd; batch: give --rrd PATH)")
     if args.serve_for is not None and args.serve_web is None:
         raise InputError(f"--serve-for: only with --serve-web, not {flag}")
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
@@ -236,6 +237,17 @@ def live_view(args: argparse.Namespace, rrd: Path | None) -> LiveView | None:
     else:
         print(f"live view: the recording is also streamed to {view.urls[0]}", flush=True)
     return view
+
+
+@contextlib.contextmanager
+def live_warning() -> Iterator[None]:
+    """Around a recording: a live viewer that lost data is a warning line, not an error."""
+    from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
+
+    try:
+        yield
+    except record.LiveStreamError as err:  # raised once the file is complete
+        print(f"warning: {err}; the file is complete", file=sys.stderr)
 
 
 def serve_live(view: LiveView | None, args: argparse.Namespace) -> None:
@@ -273,11 +285,9 @@ def write_recording(path: Path, trials: Trials, config: config_mod.Config,
     """
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
 
-    try:
+    with live_warning():
         record.record_trials(path, trials, trial_ids=trial_ids,
                              display_rate_hz=config.recording.display_rate_hz,
                              steady_window_s=config.analysis.steady_s,
                              live=live, **scene(trials, config))
-    except record.LiveStreamError as err:
-        print(f"warning: {err}; the file is complete", file=sys.stderr)
     print(f"recording of trial(s) {list(trial_ids)} -> {path}")

@@ -6,7 +6,7 @@ import argparse
 import sys
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
@@ -19,11 +19,18 @@ from ipms_mj.cli.common import (
     apparatus_model,
     checked_rrd,
     config_args,
+    live_args,
+    live_view,
+    live_warning,
     nonnegative_int,
     positive_int,
     prepare_out,
     resolve_config,
+    serve_live,
 )
+
+if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
+    from ipms_mj.record import LiveView
 
 REPRODUCE_JSON, REPRODUCE_MD = "reproduce.json", "reproduce.md"
 """File names `reproduce` writes in its output directory."""
@@ -52,6 +59,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     rrd.add_argument("--rrd", type=Path, metavar="PATH",
                      help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
     rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    live_args(cmp)
     _study_args(cmp, trials=10, out="runs/compare")
 
     swp = sub.add_parser(
@@ -126,15 +134,17 @@ def parse_grid(items: list[str]) -> dict[Any, list[Any]]:
     return grid
 
 
-def _record_both(path: Path, cmp: compare_mod.Comparison, cfg: config_mod.Config) -> None:
+def _record_both(path: Path, cmp: compare_mod.Comparison, cfg: config_mod.Config,
+                 live: LiveView | None) -> None:
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
 
     ids = (int(cmp.ideal.trial_index[0]),)
     parts = [record.PlantPart(prefix="ideal/", trials=cmp.ideal, trial_ids=ids),
              record.PlantPart(prefix="apparatus/", trials=cmp.apparatus, trial_ids=ids,
                               model=apparatus_model(cfg), qpos=cmp.apparatus.extra["qpos"])]
-    record.record_plants(path, parts, display_rate_hz=cfg.recording.display_rate_hz,
-                         steady_window_s=cfg.analysis.steady_s)
+    with live_warning():
+        record.record_plants(path, parts, display_rate_hz=cfg.recording.display_rate_hz,
+                             steady_window_s=cfg.analysis.steady_s, live=live)
     print(f"recording of trial {ids[0]}, both plants -> {path}")
 
 
@@ -144,6 +154,7 @@ def run_compare(args: argparse.Namespace) -> int:
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = prepare_out(args.out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    live = live_view(args, rrd)
     progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
                         f"compare x{args.trials}")
     cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed, threads=args.threads,
@@ -152,7 +163,8 @@ def run_compare(args: argparse.Namespace) -> int:
     print(cmp.to_markdown())
     print("-> " + ", ".join(str(p) for p in paths.values()))
     if rrd is not None:
-        _record_both(rrd, cmp, cfg)
+        _record_both(rrd, cmp, cfg, live)
+    serve_live(live, args)
     return _failed_status({plant: getattr(cmp, plant).failures
                            for plant in ("ideal", "apparatus")})
 

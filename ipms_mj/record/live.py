@@ -32,6 +32,7 @@ import urllib.parse
 import uuid
 
 import rerun as rr
+import rerun.blueprint as rrb
 
 from ipms_mj.record.stream import APPLICATION_ID
 from ipms_mj.record.viewer import HOST, grpc_url, viewer_binary
@@ -152,6 +153,16 @@ class WebViewer:
         self.grpc_url = sink.uri
         self.page_url = (f"http://{HOST}:{port}/?url="
                          f"{urllib.parse.quote(self.grpc_url, safe='')}")
+
+    def activate(self, blueprint: rrb.Blueprint) -> None:
+        """Make `blueprint` the active one of viewers that connect later.
+
+        The proxy replays a finished recording so that a viewer connecting
+        afterwards lays it out by its heuristics before the recording's
+        default blueprint arrives; a blueprint sent as active, by the proxy's
+        own stream (the file is not touched), replaces that layout.
+        """
+        self._stream.send_blueprint(blueprint, make_active=True, make_default=True)
 
     def serve(self, seconds: float | None) -> None:
         """Keep serving for `seconds` (None: until Ctrl-C); Ctrl-C ends it early."""

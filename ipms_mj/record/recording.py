@@ -233,6 +233,8 @@ def record_plants(
                           live_urls=() if live is None else live.urls) as rec:
         for plan in plans:
             _log_plan(rec, plan)
+    if live is not None and live.web is not None:
+        live.web.activate(blueprint)
     return path
 
 
