@@ -23,10 +23,12 @@ from pathlib import Path
 
 import pytest
 import rerun.chunk as rc
+from conftest import make_config
 
 from ipms_mj import cli
-from ipms_mj.record import live
+from ipms_mj.record import LiveStreamError, TrialPaths, live, record_trials, stream
 from ipms_mj.record.viewer import HOST, grpc_url, viewer_binary
+from ipms_mj.runner import run
 
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
@@ -106,7 +108,7 @@ def wait_listening(port: int, proc: subprocess.Popen) -> None:
 
 @pytest.fixture
 def receiver(tmp_path):
-    """A ``rerun --serve-grpc --save`` proxy on a free loopback port: (its URL, its file)."""
+    """A ``rerun --serve-grpc --save`` proxy on a free loopback port: (URL, file, process)."""
     port, saved = free_port(), tmp_path / "received.rrd"
     proc = subprocess.Popen([str(viewer_binary()), "--serve-grpc", "--bind", HOST, "--port",
                              str(port), "--save", str(saved)], stdin=subprocess.DEVNULL,
@@ -114,7 +116,7 @@ def receiver(tmp_path):
                             env=dict(os.environ, RERUN_APP_ONLY="true"))
     try:
         wait_listening(port, proc)
-        yield grpc_url(HOST, port), saved
+        yield grpc_url(HOST, port), saved, proc
     finally:
         stop(proc.pid)
 
@@ -123,11 +125,10 @@ def receiver(tmp_path):
     (["simulate"], {"trial_0"}),  # the apparatus: 3D too
     (["batch", "--plant", "ideal", "--trials", "3", "--rrd-trials", "0", "2"],
      {"trial_0", "trial_2"}),
-    (["compare", "--trials", "2"], {"ideal", "apparatus"}),
 ])
 def test_connect_streams_the_recording_to_a_running_viewer(tmp_path, receiver, command, roots,
                                                            capsys):
-    url, saved = receiver
+    url, saved, _ = receiver
     out, rrd = tmp_path / "run", tmp_path / "run.rrd"
     assert cli.main([*command, "--out", str(out), "--rrd", str(rrd), "--connect", url,
                      *SHORT]) == 0
@@ -232,7 +233,11 @@ def _bad(tmp_path, request):
     below_taken = free_port()
     request.addfinalizer(_listener(HOST, below_taken + 1).close)
     nobody = grpc_url(HOST, free_port())
+    silent = free_port()  # accepts (the kernel's backlog) but never answers
+    request.addfinalizer(_listener(HOST, silent).close)
     return [
+        ([f"--connect={grpc_url(HOST, silent)}"],
+         f"--connect {grpc_url(HOST, silent)}: {HOST}:{silent} does not answer as a Rerun"),
         (["--connect", "http://127.0.0.1:9876/proxy"], "--connect: expected rerun+http://"),
         (["--connect", "rerun+http://127.0.0.1/proxy"], "--connect: expected"),
         (["--connect", "rerun+http://127.0.0.1:99999/proxy"], "--connect: expected"),
@@ -246,7 +251,9 @@ def _bad(tmp_path, request):
     ]
 
 
-def test_bad_live_requests_fail_in_one_line_before_the_run(tmp_path, request, capsys):
+def test_bad_live_requests_fail_in_one_line_before_the_run(tmp_path, request, monkeypatch,
+                                                           capsys):
+    monkeypatch.setattr(live, "_PROBE_TIMEOUT_S", 0.3)  # the silent peer: loopback answers in ms
     for flags, message in _bad(tmp_path, request):
         out = tmp_path / "run"
         assert cli.main(["simulate", "--plant", "ideal", "--out", str(out), *flags,
@@ -256,9 +263,11 @@ def test_bad_live_requests_fail_in_one_line_before_the_run(tmp_path, request, ca
         assert err.count("\n") == 1 and not (out / "trials.npz").exists(), flags
 
 
-def test_batch_streams_only_with_a_recording(tmp_path, capsys):
+@pytest.mark.parametrize("command", [["batch", "--trials", "2"],  # no --rrd
+                                     ["compare", "--trials", "2", "--no-rrd"]])
+def test_batch_and_compare_stream_only_with_a_recording(tmp_path, command, capsys):
     url = grpc_url(HOST, free_port())
-    assert cli.main(["batch", "--trials", "2", "--out", str(tmp_path), "--connect", url,
+    assert cli.main([*command, "--out", str(tmp_path), "--connect", url,
                      *SHORT]) == cli.EXIT_BAD_INPUT
     assert "--connect: a live view shows the run's recording" in capsys.readouterr().err
 
@@ -285,3 +294,18 @@ def test_malformed_live_flags_are_usage_errors(tmp_path, flags, capsys):
         cli.main(["simulate", "--out", str(tmp_path), *flags])
     assert exit_info.value.code == cli.EXIT_BAD_INPUT
     assert flags[0] in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_a_viewer_that_went_away_costs_a_warning_not_the_file(tmp_path, receiver, monkeypatch):
+    url, _, proc = receiver
+    view = live.open_live(connect=url)  # the probe finds the receiver...
+    stop(proc.pid)  # ...which is gone when the recording is sent
+    monkeypatch.setattr(stream, "LIVE_FLUSH_TIMEOUT_S", 0.5)
+    trials = run(make_config("trial.duration_s=1", "trial.control_rate_hz=200"))
+    path = tmp_path / "r.rrd"
+    start = time.monotonic()
+    with pytest.raises(LiveStreamError, match="did not get the whole recording"):
+        record_trials(path, trials, live=view)
+    print(f"gave up after {time.monotonic() - start:.1f} s")
+    assert set(scalars(path)) == {f"/{p}" for p in TrialPaths.of("", 0, trials.agent_names)
+                                  .series(beam_angle=False)}  # complete, readable

@@ -44,13 +44,36 @@ _SCHEMES = ("rerun", "rerun+http", "rerun+https")
 _PROBE_TIMEOUT_S = 3.0
 
 
-def _probe(host: str, port: int) -> bool:
-    """Whether something accepts TCP connections at `host`:`port`."""
+_H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+"""A client's HTTP/2 connection preface and an empty SETTINGS frame (RFC 9113, 3.4)."""
+
+
+def _problem(host: str, port: int, *, tls: bool = False) -> str | None:
+    """What keeps a recording from being streamed to `host`:`port`; None if nothing.
+
+    A viewer or proxy is a gRPC server: over plain TCP it answers the HTTP/2
+    preface with a SETTINGS frame. A peer that accepts but stays silent is
+    refused too: rerun's gRPC sink would wait for it without end when the
+    stream closes, and so would the file. With TLS only the connection is tried.
+    """
     try:
-        with socket.create_connection((host, port), timeout=_PROBE_TIMEOUT_S):
-            return True
-    except OSError:
-        return False
+        with socket.create_connection((host, port), timeout=_PROBE_TIMEOUT_S) as sock:
+            if tls:
+                return None
+            sock.sendall(_H2_PREFACE)
+            head = b""
+            while len(head) < 9:  # a frame header
+                chunk = sock.recv(9 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except TimeoutError:
+        return f"{host}:{port} does not answer as a Rerun viewer (no gRPC reply)"
+    except OSError as err:
+        return f"no viewer is listening at {host}:{port} ({err.strerror or err})"
+    if len(head) < 9 or head[3] != 4:
+        return f"{host}:{port} does not answer as a Rerun viewer (no gRPC reply)"
+    return None
 
 
 def check_connect_url(url: str) -> str:
@@ -70,9 +93,10 @@ def check_connect_url(url: str) -> str:
     if (parts.scheme not in _SCHEMES or not parts.hostname or port is None or port < 1
             or parts.path != "/proxy" or parts.query or parts.fragment):
         raise ValueError(f"--connect: expected {form}, got {url!r}")
-    if not _probe(parts.hostname, port):
-        raise ValueError(f"--connect {url}: no viewer is listening at {parts.hostname}:{port} "
-                         "(start one there with 'rerun', or open the ssh tunnel first)")
+    problem = _problem(parts.hostname, port, tls=parts.scheme != "rerun+http")
+    if problem is not None:
+        raise ValueError(f"--connect {url}: {problem}; start one there with 'rerun', or open "
+                         "the ssh tunnel first")
     return url
 
 
@@ -109,9 +133,10 @@ def spawn_viewer() -> str:
                  executable_path=str(viewer_binary()), recording=stream)
     except RuntimeError as err:
         raise ValueError(f"--spawn: {err}") from None
-    if not _probe(HOST, SPAWN_PORT):
-        raise ValueError(f"--spawn: the viewer did not start listening on {HOST}:{SPAWN_PORT} "
-                         "(its messages are above)")
+    problem = _problem(HOST, SPAWN_PORT)
+    if problem is not None:
+        raise ValueError(f"--spawn: the viewer did not start: {problem} (its messages, if "
+                         "any, are above)")
     return grpc_url(HOST, SPAWN_PORT)
 
 
