@@ -83,18 +83,6 @@ def positive_float(text: str) -> float:
     return _float(text, minimum=0.0, strict=True)
 
 
-def port(text: str) -> int:
-    """Argument type: a TCP port for a server and the next one, 1 .. 65534."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a port 1 .. 65534, got {text!r}") from None
-    if not 1 <= value <= 65534:
-        raise argparse.ArgumentTypeError(f"must be a port 1 .. 65534 (PORT + 1 serves the "
-                                         f"data), got {value}")
-    return value
-
-
 def config_args(parser: argparse.ArgumentParser) -> None:
     """Add --preset, --config, --set and --condition."""
     group = parser.add_argument_group("configuration (applied in this order)")
@@ -189,56 +177,6 @@ def checked_rrd(path: Path) -> Path:
         raise InputError(f"--rrd: {err}") from None
 
 
-def live_args(parser: argparse.ArgumentParser) -> None:
-    """Add --spawn, --connect, --serve-web and --serve-for (docs/recording.md, live views)."""
-    group = parser.add_argument_group("live view of the recording, besides its file")
-    live = group.add_mutually_exclusive_group()
-    live.add_argument("--spawn", action="store_true",
-                      help="stream it to a Rerun viewer started on this machine (needs a display)")
-    live.add_argument("--connect", metavar="URL",
-                      help="stream it to a Rerun viewer already running at URL, e.g. "
-                           "rerun+http://127.0.0.1:9876/proxy (through an ssh tunnel, say)")
-    live.add_argument("--serve-web", type=port, metavar="PORT",
-                      help="serve Rerun's web viewer on PORT and the data on 127.0.0.1:PORT+1, "
-                           "and keep serving after the run until Ctrl-C (or --serve-for)")
-    group.add_argument("--serve-for", type=nonnegative_float, metavar="SECONDS",
-                       help="with --serve-web: stop serving SECONDS after the recording is "
-                            "written (default: at Ctrl-C)")
-
-
-def live_view(args: argparse.Namespace, rrd: Path | None) -> LiveView | None:
-    """Check and start the live view asked for, before the run; None without one.
-
-    Raises:
-      InputError: naming the flag, if the view cannot be started, or the run
-        writes no recording (`rrd` None) to show.
-    """
-    flag = ("--spawn" if args.spawn else "--connect" if args.connect is not None
-            else "--serve-web" if args.serve_web is not None else None)
-    if flag is None:
-        if args.serve_for is not None:
-            raise InputError("--serve-for: give --serve-web PORT too")
-        return None
-    if rrd is None:
-        raise InputError(f"{flag}: a live view shows the run's recording, and this run writes "
-                         "none (drop --no-rrd; batch: give --rrd PATH)")
-    if args.serve_for is not None and args.serve_web is None:
-        raise InputError(f"--serve-for: only with --serve-web, not {flag}")
-    from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
-
-    try:
-        view = record.open_live(spawn=args.spawn, connect=args.connect,
-                                serve_web=args.serve_web)
-    except ValueError as err:
-        raise InputError(str(err)) from None
-    if view.web is not None:
-        print(f"web viewer (the recording appears when the run is done): {view.web.page_url}",
-              flush=True)
-    else:
-        print(f"live view: the recording is also streamed to {view.urls[0]}", flush=True)
-    return view
-
-
 @contextlib.contextmanager
 def live_warning() -> Iterator[None]:
     """Around a recording: a live viewer that lost data is a warning line, not an error."""
@@ -248,17 +186,6 @@ def live_warning() -> Iterator[None]:
         yield
     except record.LiveStreamError as err:  # raised once the file is complete
         print(f"warning: {err}; the file is complete", file=sys.stderr)
-
-
-def serve_live(view: LiveView | None, args: argparse.Namespace) -> None:
-    """After the recording: keep a served web viewer up for --serve-for s or until Ctrl-C."""
-    if view is None or view.web is None:
-        return
-    until = "Ctrl-C" if args.serve_for is None else f"{args.serve_for:g} s have passed"
-    print(f"serving the recording at {view.web.page_url} until {until}", flush=True)
-    view.web.serve(args.serve_for)
-    view.web.close()
-    print("stopped serving", flush=True)
 
 
 def apparatus_model(config: config_mod.Config) -> mujoco.MjModel:

@@ -18,16 +18,14 @@ from ipms_mj.cli.common import (
     InputError,
     Progress,
     checked_rrd,
-    live_args,
-    live_view,
     nonnegative_int,
     positive_int,
     prepare_out,
     resolve_config,
     run_args,
-    serve_live,
     write_recording,
 )
+from ipms_mj.cli.live import live_args, live_view, serve_live
 from ipms_mj.compare.checks import check_analysis_settings
 from ipms_mj.runner import Plant, run
 from ipms_mj.trials import Trials

@@ -19,15 +19,13 @@ from ipms_mj.cli.common import (
     apparatus_model,
     checked_rrd,
     config_args,
-    live_args,
-    live_view,
     live_warning,
     nonnegative_int,
     positive_int,
     prepare_out,
     resolve_config,
-    serve_live,
 )
+from ipms_mj.cli.live import live_args, live_view, serve_live
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView
