@@ -11,7 +11,7 @@ and for ``--serve-web`` the servers to keep running (`WebViewer.serve`).
   there is reused, as rerun does); it needs a display.
 - connect: a viewer (or ``rerun --serve-grpc`` proxy) already listening at a
   ``rerun+http://HOST:PORT/proxy`` URL, e.g. through an ssh tunnel to the
-  researcher's desktop; the port is probed first.
+  researcher's desktop; the peer is probed first (`_problem`).
 - serve-web: this process hosts a gRPC proxy on 127.0.0.1:PORT+1
   (`rerun.GrpcServerSink`, which buffers what it receives for viewers that
   connect later) and rerun's web viewer on PORT (`rerun.serve_web_viewer`;
@@ -42,8 +42,6 @@ SPAWN_PORT = 9876
 
 _SCHEMES = ("rerun", "rerun+http", "rerun+https")
 _PROBE_TIMEOUT_S = 3.0
-
-
 _H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
 """A client's HTTP/2 connection preface and an empty SETTINGS frame (RFC 9113, 3.4)."""
 
@@ -53,8 +51,9 @@ def _problem(host: str, port: int, *, tls: bool = False) -> str | None:
 
     A viewer or proxy is a gRPC server: over plain TCP it answers the HTTP/2
     preface with a SETTINGS frame. A peer that accepts but stays silent is
-    refused too: rerun's gRPC sink would wait for it without end when the
-    stream closes, and so would the file. With TLS only the connection is tried.
+    refused too: rerun 0.41's gRPC sink waited for one without end (> 200 s
+    measured) when the stream closed, and so did the file's completion.
+    With TLS only the connection is tried.
     """
     try:
         with socket.create_connection((host, port), timeout=_PROBE_TIMEOUT_S) as sock:
@@ -77,12 +76,13 @@ def _problem(host: str, port: int, *, tls: bool = False) -> str | None:
 
 
 def check_connect_url(url: str) -> str:
-    """`url`, once it is a viewer's gRPC URL and something listens there.
+    """`url`, once it is a viewer's gRPC URL and a gRPC server answers there.
 
     Raises:
       ValueError: naming ``--connect``, if `url` is not
         ``rerun+http://HOST:PORT/proxy`` (or ``rerun://``, ``rerun+https://``)
-        with an explicit port, or nothing accepts connections at HOST:PORT.
+        with an explicit port, nothing accepts connections at HOST:PORT, or
+        (``rerun+http``) the peer does not answer as an HTTP/2 server.
     """
     form = "rerun+http://HOST:PORT/proxy, e.g. rerun+http://127.0.0.1:9876/proxy"
     parts = urllib.parse.urlsplit(url)
@@ -182,10 +182,10 @@ class WebViewer:
     def activate(self, blueprint: rrb.Blueprint) -> None:
         """Make `blueprint` the active one of viewers that connect later.
 
-        The proxy replays a finished recording so that a viewer connecting
-        afterwards lays it out by its heuristics before the recording's
-        default blueprint arrives; a blueprint sent as active, by the proxy's
-        own stream (the file is not touched), replaces that layout.
+        Seen with rerun 0.41: a web viewer that connected to the proxy after
+        the recording had been streamed laid it out by rerun's heuristics, the
+        recording's default blueprint not made active. Sent as active by the
+        proxy's own stream (the file is not touched), it is.
         """
         self._stream.send_blueprint(blueprint, make_active=True, make_default=True)
 
