@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env python
 """Screenshot a page (Rerun's web viewer) in headless Chromium: a manual check, not a CI test.
 
     scripts/web_viewer_screenshot.py URL OUT.png [--wait 25] [--width 1280 --height 720]
