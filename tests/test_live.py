@@ -192,6 +192,11 @@ def test_serve_web_serves_the_page_and_the_recording_until_interrupted(tmp_path)
                                   env=dict(os.environ, RERUN_APP_ONLY="true"))
         expected = scalars(out / cli.RECORDING_NAME)
         assert expected and received(pulled, expected) == expected
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # no footer
+            served = rc.RrdReader(pulled).recordings()
+        assert [entry.recording_id for entry in served] == [  # one: the proxy's is the same
+            entry.recording_id for entry in rc.RrdReader(out / cli.RECORDING_NAME).recordings()]
         assert server.poll() is None  # still serving, until Ctrl-C
         server.send_signal(signal.SIGINT)
         rest, _ = server.communicate(timeout=DEADLINE_S)
@@ -309,3 +314,15 @@ def test_a_viewer_that_went_away_costs_a_warning_not_the_file(tmp_path, receiver
     print(f"gave up after {time.monotonic() - start:.1f} s")
     assert set(scalars(path)) == {f"/{p}" for p in TrialPaths.of("", 0, trials.agent_names)
                                   .series(beam_angle=False)}  # complete, readable
+
+
+def test_a_served_proxy_takes_the_callers_recording_id(tmp_path, monkeypatch):
+    monkeypatch.setattr(live.rr, "serve_web_viewer", lambda **kwargs: None)  # as above
+    view = live.open_live(serve_web=free_port(), recording_id="run-7")
+    try:
+        assert view.recording_id == "run-7"
+        trials = run(make_config("trial.duration_s=1", "trial.control_rate_hz=200"))
+        record_trials(tmp_path / "r.rrd", trials, live=view)
+    finally:
+        view.web.close()
+    assert [e.recording_id for e in rc.RrdReader(tmp_path / "r.rrd").recordings()] == ["run-7"]

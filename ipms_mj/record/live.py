@@ -150,8 +150,13 @@ class WebViewer:
       recording_id: the rerun recording id the streamed recording must have.
     """
 
-    def __init__(self, port: int):
+    def __init__(self, port: int, recording_id: str | None = None):
         """Check both ports, then start both servers.
+
+        Args:
+          port: the web viewer's HTTP port; the data are served on `port` + 1.
+          recording_id: the id the recording will have (None: a fresh one,
+            which `record_plants(live=)` then gives the recording).
 
         Raises:
           ValueError: naming ``--serve-web``, if `port` is not in 1 .. 65534
@@ -165,7 +170,7 @@ class WebViewer:
         self.port = port
         # The proxy announces its stream's recording: it must be the recording's own id, or
         # viewers list an empty recording beside it. This stream logs nothing itself.
-        self.recording_id = uuid.uuid4().hex
+        self.recording_id = recording_id or uuid.uuid4().hex
         self._stream = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id,
                                           send_properties=False)
         sink = rr.GrpcServerSink(bind_ip=HOST, port=port + 1)
@@ -220,13 +225,16 @@ class LiveView:
 
 
 def open_live(*, spawn: bool = False, connect: str | None = None,
-              serve_web: int | None = None) -> LiveView | None:
+              serve_web: int | None = None, recording_id: str | None = None
+              ) -> LiveView | None:
     """Check and start the live view asked for (at most one); None when none is.
 
     Args:
       spawn: start (or reuse) a viewer on this machine.
       connect: the gRPC URL of a viewer already running.
       serve_web: HTTP port of a web viewer served by this process.
+      recording_id: the rerun recording id the recording will be given, if
+        the caller chooses one (a served web viewer must know it first).
 
     Raises:
       ValueError: naming the flag (``--spawn``, ``--connect``,
@@ -240,6 +248,6 @@ def open_live(*, spawn: bool = False, connect: str | None = None,
     if connect is not None:
         return LiveView((check_connect_url(connect),))
     if serve_web is not None:
-        web = WebViewer(serve_web)
+        web = WebViewer(serve_web, recording_id)
         return LiveView((web.grpc_url,), web)
     return None
