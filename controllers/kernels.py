@@ -15,6 +15,7 @@ calls them on one trial's rows (as a batch of one) from the physics threads.
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 
 @numba.njit(cache=True, inline="always")
@@ -91,13 +92,16 @@ def propagate(z_in, u, dt_s, z_out):
 
 
 @numba.njit(cache=True)
-def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, state_out,  # noqa: PLR0917 (compiled: positional)
-                measured_out, estimate_out, u_out, a_out, u_perp_out):
-    """Steps start .. start + len(v) - 1 of the ideal plant's closed loop.
+def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
+                measured, estimate, estimate_rate, u, a_task, u_perp):
+    """Steps start .. start + len(v) - 1 of the ideal plant's closed loop, trial after trial.
 
     Per step: record the true state, measure, update and command
-    (`update_and_command`), predict (`propagate`), then step the plant
-    (`propagate` plus the process noise).
+    (`update_and_command_trial`), predict (`propagate_trial`), then step the
+    plant (`propagate_trial` plus the process noise). Each trial runs on its
+    own rows copied into scratch of one trial (the apparatus's callback runs
+    the same functions the same way), and writes its samples into its own
+    contiguous rows of the trial-major outputs.
 
     Args:
       start: first step.
@@ -106,29 +110,39 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, st
       matrix: (2, N, N + 1) command matrix.
       bias: (ntrial, N) share bias, N/s^2.
       dt_s: control period, s.
-      w: (B, 2, ntrial, N) process noise of these steps.
+      w: (B, 2, ntrial, N) process noise of these steps on [force (N), rate (N/s)].
       v: (B, ntrial, N) measurement noise, N.
-      state: (2, ntrial, N) true state in and out.
-      prior: (2, ntrial, N) prior estimates in and out.
-      state_out: (nstep, 2, ntrial, N) out: the true state at each step.
-      measured_out: (nstep, ntrial, N) out: measured forces, N.
-      estimate_out: (nstep, 2, ntrial, N) out: posterior estimates.
-      u_out: (nstep, ntrial, N) out: commands, N/s^2.
-      a_out: (nstep, ntrial) out: task-level commands, N/s^2.
-      u_perp_out: (nstep, ntrial, N) out: inter-agent commands, N/s^2.
+      state: (2, ntrial, N) true [force (N), rate (N/s)], in and out.
+      prior: (2, ntrial, N) prior estimates, in and out.
+      force: (ntrial, nstep, N) out: true force at each step, N.
+      rate: (ntrial, nstep, N) out: true rate, N/s.
+      measured: (ntrial, nstep, N) out: measured force, N.
+      estimate: (ntrial, nstep, N) out: posterior force estimate, N.
+      estimate_rate: (ntrial, nstep, N) out: posterior rate estimate, N/s.
+      u: (ntrial, nstep, N) out: commands, N/s^2.
+      a_task: (ntrial, nstep) out: task-level commands, N/s^2.
+      u_perp: (ntrial, nstep, N) out: inter-agent commands, N/s^2.
     """
-    for j in range(v.shape[0]):
-        k = start + j
-        state_out[k] = state
-        measured = measured_out[k]
-        ntrial, n = measured.shape
-        for t in range(ntrial):
+    ntrial, n = state.shape[1], state.shape[2]
+    z, pri, post = np.empty((2, 1, n)), np.empty((2, 1, n)), np.empty((2, 1, n))
+    meas, cmd, perp, task = np.empty((1, n)), np.empty((1, n)), np.empty((1, n)), np.empty(1)
+    for t in range(ntrial):
+        bias_t = bias[t:t + 1]
+        z[:, 0], pri[:, 0] = state[:, t], prior[:, t]
+        for j in range(v.shape[0]):
+            k = start + j
             for i in range(n):
-                measured[t, i] = state[0, t, i] + v[j, t, i]
-        post = estimate_out[k]
-        update_and_command(measured, prior, gains[k, 0], gains[k, 1], matrix, bias, offset[k],
-                           post, u_out[k], a_out[k], u_perp_out[k])
-        propagate(post, u_out[k], dt_s, prior)
-        propagate(state, u_out[k], dt_s, state)
-        state += w[j]
-
+                force[t, k, i], rate[t, k, i] = z[0, 0, i], z[1, 0, i]
+                meas[0, i] = z[0, 0, i] + v[j, t, i]
+                measured[t, k, i] = meas[0, i]
+            update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_t,
+                                     offset[k], post, cmd, task, perp)
+            propagate_trial(0, post, cmd, dt_s, pri)
+            propagate_trial(0, z, cmd, dt_s, z)
+            for i in range(n):
+                z[0, 0, i] += w[j, 0, t, i]
+                z[1, 0, i] += w[j, 1, t, i]
+                estimate[t, k, i], estimate_rate[t, k, i] = post[0, 0, i], post[1, 0, i]
+                u[t, k, i], u_perp[t, k, i] = cmd[0, i], perp[0, i]
+            a_task[t, k] = task[0]
+        state[:, t], prior[:, t] = z[:, 0], pri[:, 0]

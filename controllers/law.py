@@ -1,12 +1,16 @@
 """The agents' whole law: Kalman update, task-level and consensus commands, prediction.
 
-Both plants drive this one class: at each control step they hand it the
-measured forces and get the commands back; it knows nothing of how forces
-arise. It acts on all trials and agents at once, in compiled loops
-(`controllers.kernels`), and writes into arrays the caller gives.
+`LawParams` holds what the law needs of a configuration; `TeamController`
+sets up a batch of trials (each trial's share bias, the command matrix, the
+prior estimates). The arithmetic is in `controllers.kernels`, which knows
+nothing of how forces arise: both plants run those same functions on the
+`TeamController`'s arrays inside their own compiled loops (the ideal plant's
+`kernels.ideal_steps`, the apparatus's MuJoCo control callback), trial by
+trial. `TeamController.step` and `predict` run the same law one step at a time
+from Python, on the time-major `Record` (what the tests check it against).
 
 Layout: an estimate or state is (2, ntrial, N): row 0 force (N), row 1 rate
-(N/s); each row is contiguous, which keeps every numpy call on whole arrays.
+(N/s).
 """
 
 from __future__ import annotations
@@ -84,7 +88,7 @@ class LawParams:
 
 @dataclasses.dataclass(frozen=True)
 class Record:
-    """Time-major arrays the controller fills, row k at control step k.
+    """Time-major arrays `TeamController.step` fills, row k at control step k.
 
     Attributes:
       estimate: (nstep, 2, ntrial, N) posterior [yhat (N), ydothat (N/s)].
@@ -99,34 +103,21 @@ class Record:
     u_perp: np.ndarray
 
     @classmethod
-    def empty(cls, nstep: int, ntrial: int, nagent: int, *, trial_major: bool = False) -> Record:
-        """Uninitialised arrays for nstep steps.
-
-        With `trial_major`, each trial's samples are contiguous in memory (for a
-        plant that runs trial by trial); the arrays keep their time-major shapes.
-        """
-        if trial_major:
-            by_agent = (1, 0, 2)
-            return cls(np.empty((ntrial, nstep, 2, nagent)).transpose(1, 2, 0, 3),
-                       np.empty((ntrial, nstep, nagent)).transpose(by_agent),
-                       np.empty((ntrial, nstep)).T,
-                       np.empty((ntrial, nstep, nagent)).transpose(by_agent))
+    def empty(cls, nstep: int, ntrial: int, nagent: int) -> Record:
+        """Uninitialised arrays for nstep steps."""
         return cls(np.empty((nstep, 2, ntrial, nagent)), np.empty((nstep, ntrial, nagent)),
                    np.empty((nstep, ntrial)), np.empty((nstep, ntrial, nagent)))
-
-    def rows(self, cols: slice) -> Record:
-        """The same record restricted to the trials `cols` (views)."""
-        return Record(self.estimate[:, :, cols], self.u[:, cols], self.a_task[:, cols],
-                      self.u_perp[:, cols])
 
 
 class TeamController:
     """The N agents' estimators and commands for a batch of trials.
 
-    Per control step k: `step(k, measured, rec)` runs the measurement update
-    and writes the posterior and the commands into row k of `rec`; the
-    caller applies ``rec.u[k]``; `predict(k, rec)` then advances the estimates
-    to step k + 1 (from the posterior of the last `step`). Estimates start at zhat(0) = 0.
+    The plants' compiled loops advance `prior` with `bias` and `matrix`
+    themselves (module docstring). From Python, per control step k:
+    `step(k, measured, rec)` runs the measurement update and writes the
+    posterior and the commands into row k of `rec`; the caller applies
+    ``rec.u[k]``; `predict(k, rec)` then advances the estimates to step k + 1
+    (from the posterior of the last `step`). Estimates start at zhat(0) = 0.
 
     The arithmetic runs in `controllers.kernels`, trial by trial in a fixed
     order (no BLAS, whose matmul changed its result with the number of rows

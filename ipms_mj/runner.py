@@ -1,22 +1,24 @@
-"""Batches of trials: per-trial shares and noise streams, chunks, one result.
+"""Batches of trials: per-trial shares and noise streams, chunk after chunk, one result.
 
 Trial k of a run seeded S draws its shares and noise from its own stream
 (`ipms_mj.streams`), and every operation of the plants acts row by row, so
 trial k is bit-identical whether it runs alone, in any chunk, or among 500.
+The runner builds the plant from the Config (`PLANTS`), hands it chunk after
+chunk of trials (`ipms_mj.plants.base.PlantProtocol`) and turns each chunk's
+arrays into `Trials`: `iter_chunks` yields them one by one, `run` joins them.
 """
 
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from controllers.law import Record
 from ipms_mj import shares as shares_mod
 from ipms_mj.config import Config
 from ipms_mj.laws import law_params, process_cov
-from ipms_mj.plants import apparatus, ideal
+from ipms_mj.plants import apparatus, base, ideal
 from ipms_mj.streams import Noise, trial_generators
 from ipms_mj.trials import Trials
 
@@ -26,6 +28,11 @@ class Plant(enum.Enum):
 
     IDEAL = "ideal"
     APPARATUS = "apparatus"
+
+
+PLANTS: dict[Plant, type[base.PlantProtocol]] = {Plant.IDEAL: ideal.IdealPlant,
+                                                 Plant.APPARATUS: apparatus.ApparatusPlant}
+"""The plant class of each choice (each built with its ``from_config``)."""
 
 
 def trial_inputs(config: Config, seed: int, trial_ids: Sequence[int]) -> tuple[np.ndarray, Noise]:
@@ -63,55 +70,89 @@ def run(
       seed: the run's seed (>= 0).
       plant: which plant.
       first_trial: index of the first trial (its stream).
-      chunk_size: trials simulated together (memory of the buffers vs. fewer
+      chunk_size: trials simulated together (memory of a chunk vs. fewer
         Python steps); results do not depend on it.
       threads: MuJoCo batch threads for the apparatus (0: all cores);
         results do not depend on it.
       progress: called with the number of trial-steps just completed.
 
     Returns:
-      All trials, in order; failed ones are marked, with a message each.
+      All trials, in order; failed ones are marked, with a message each. The
+      arrays of the whole run are filled chunk by chunk (memory: the run plus
+      one chunk).
     """
+    whole: dict[str, np.ndarray] = {}
+    parts = []
+    for ids, shares, chunk in _chunks(config, ntrial=ntrial, seed=seed, plant=plant,
+                                      first_trial=first_trial, chunk_size=chunk_size,
+                                      threads=threads, progress=progress):
+        rows = slice(ids[0] - first_trial, ids[-1] + 1 - first_trial)
+        for name, arr in chunk.arrays.items():
+            if name not in whole:
+                whole[name] = np.empty((ntrial, *arr.shape[1:]), dtype=arr.dtype)
+            whole[name][rows] = arr
+        parts.append((ids, shares, chunk.failed_at, chunk.messages))
+    return _trials(config, np.concatenate([p[0] for p in parts]),
+                   np.concatenate([p[1] for p in parts]),
+                   base.Chunk(whole, np.concatenate([p[2] for p in parts]),
+                              tuple(m for p in parts for m in p[3])))
+
+
+def iter_chunks(
+    config: Config,
+    *,
+    ntrial: int = 1,
+    seed: int = 0,
+    plant: Plant = Plant.IDEAL,
+    first_trial: int = 0,
+    chunk_size: int = 256,
+    threads: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> Iterator[Trials]:
+    """The trials of `run`, one `Trials` per chunk of `chunk_size` trials, in order.
+
+    Arguments as `run`'s. Each chunk's `Trials` owns its arrays (no view
+    into a buffer of the whole run), so memory is bounded by one chunk;
+    trial k's numbers are those of `run`, whatever the chunking.
+
+    Yields:
+      Trials first_trial + i * chunk_size onwards, at most `chunk_size` of them.
+    """
+    for ids, shares, chunk in _chunks(config, ntrial=ntrial, seed=seed, plant=plant,
+                                      first_trial=first_trial, chunk_size=chunk_size,
+                                      threads=threads, progress=progress):
+        yield _trials(config, ids, shares, chunk)
+
+
+def _chunks(config: Config, *, ntrial: int, seed: int, plant: Plant, first_trial: int,  # noqa: PLR0913
+            chunk_size: int, threads: int,
+            progress: Callable[[int], None] | None) -> Iterator[tuple[np.ndarray, np.ndarray,
+                                                                       base.Chunk]]:
+    """(trial ids, shares (ntrial, N), chunk) of each chunk, failed samples set to NaN."""
     _check_args(ntrial=ntrial, seed=seed, chunk_size=chunk_size, threads=threads)
-    model = None
-    if plant is Plant.APPARATUS:
-        apparatus.check(config)
-        model = apparatus.build(config.apparatus)
-    law = law_params(config)
-    nstep, n = config.trial.nstep, config.nagent
-    ids = np.arange(first_trial, first_trial + ntrial)
-    by_trial = model is not None  # the apparatus runs trial by trial: its records are trial-major
-    measured = np.empty((ntrial, nstep, n)).transpose(1, 0, 2) if by_trial else np.empty(
-        (nstep, ntrial, n))
-    rec = Record.empty(nstep, ntrial, n, trial_major=by_trial)
-    plant_rec = (np.empty((nstep, 2, ntrial, n)) if model is None
-                 else apparatus.ApparatusRecord.empty(nstep, ntrial, model.nq))
-    shares = np.empty((ntrial, n))
-    failed_at = np.empty(ntrial, dtype=int)
-    messages = [""] * ntrial
-    for start in range(0, ntrial, chunk_size):
-        rows = slice(start, min(start + chunk_size, ntrial))
-        shares[rows], noise = trial_inputs(config, seed, ids[rows].tolist())
-        count = rows.stop - rows.start
-        step_progress = None if progress is None else (lambda k, c=count: progress(k * c))
-        if model is None:
-            failed_at[rows] = ideal.simulate(
-                law, shares[rows], noise, state_out=plant_rec[:, :, rows],
-                measured_out=measured[:, rows], rec=rec.rows(rows), progress=step_progress)
-            messages[rows] = [f"state became NaN or inf at step {k} (t = {k * law.dt_s:.6g} s)"
-                              for k in failed_at[rows]]
-        else:
-            failed_at[rows], messages[rows] = apparatus.simulate(
-                law, config, model, shares[rows], noise, measured_out=measured[:, rows],
-                rec=rec.rows(rows), app=plant_rec.rows(rows), threads=threads,
-                progress=step_progress)
-    signals, extra = _signals(plant_rec, measured, rec)
-    for row in np.flatnonzero(failed_at >= 0):  # a failed trial's later samples are NaN
-        after = slice(int(failed_at[row]), None)
-        rec.a_task[after, row] = np.nan
-        for arr in (*signals.values(), *extra.values()):
-            if arr.flags.writeable:
-                arr[row, after] = np.nan
+    simulator = PLANTS[plant].from_config(config, threads=threads)
+    for start in range(first_trial, first_trial + ntrial, chunk_size):
+        ids = np.arange(start, min(start + chunk_size, first_trial + ntrial))
+        shares, noise = trial_inputs(config, seed, ids.tolist())
+        step_progress = None if progress is None else (lambda k, c=len(ids): progress(k * c))
+        chunk = simulator.simulate(shares, noise, progress=step_progress)
+        for row in np.flatnonzero(chunk.failed_at >= 0):  # a failed trial's later samples: NaN
+            for arr in chunk.arrays.values():
+                arr[row, int(chunk.failed_at[row]):] = np.nan
+        yield ids, shares, chunk
+
+
+def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chunk) -> Trials:
+    """The `Trials` of a chunk's arrays (signals and extras share the chunk's memory)."""
+    arrays, law = chunk.arrays, law_params(config)
+    ntrial, nstep = arrays["a_task"].shape
+    signals = {name: arrays[name] for name in ("force", "rate", "measured", "estimate", "u")}
+    signals["u_par"] = np.broadcast_to(arrays["a_task"][:, :, None],
+                                       (ntrial, nstep, config.nagent))
+    signals["u_perp"] = arrays["u_perp"]
+    extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON}
+    extra["estimate_rate"] = arrays["estimate_rate"]
+    failed = chunk.failed_at >= 0
     return Trials(
         t=np.arange(nstep) * config.trial.dt_s,
         signals=signals,
@@ -121,9 +162,9 @@ def run(
         target_force_n=config.task.target_force_n,
         agent_names=config.agents.names,
         trial_index=ids,
-        failed=failed_at >= 0,
-        failures={int(ids[r]): f"trial {int(ids[r])}: {messages[r]}"
-                  for r in np.flatnonzero(failed_at >= 0)},
+        failed=failed,
+        failures={int(ids[r]): f"trial {int(ids[r])}: {chunk.messages[r]}"
+                  for r in np.flatnonzero(failed)},
         extra=extra,
     )
 
@@ -133,33 +174,3 @@ def _check_args(*, ntrial: int, seed: int, chunk_size: int, threads: int) -> Non
                              ("chunk_size", chunk_size, 1), ("threads", threads, 0)):
         if value < low:
             raise ValueError(f"{name}: must be an integer >= {low}, got {value}")
-
-
-def _signals(
-    plant_rec: np.ndarray | apparatus.ApparatusRecord, measured: np.ndarray, rec: Record
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """The time-major records as trial-major (ntrial, nstep, ...) views: signals and extras."""
-    trial_major = (1, 0, 2)
-    if isinstance(plant_rec, np.ndarray):  # the ideal plant's [force, rate]
-        force, rate = plant_rec[:, 0].transpose(trial_major), plant_rec[:, 1].transpose(trial_major)
-        extra = {}
-    else:
-        contact = plant_rec.contact_force.transpose(trial_major)
-        force = plant_rec.force.transpose(trial_major)  # tared, as the agents' sensors read it
-        rate = plant_rec.command[:, 1].transpose(trial_major)
-        extra = {"contact_force": contact,
-                 "actuator_force": plant_rec.command[:, 0].transpose(trial_major),
-                 "beam_angle": plant_rec.beam_angle.T,
-                 "qpos": plant_rec.qpos.transpose(trial_major)}
-    nstep, ntrial, n = measured.shape
-    signals = {
-        "force": force,
-        "rate": rate,
-        "measured": measured.transpose(trial_major),
-        "estimate": rec.estimate[:, 0].transpose(trial_major),
-        "u": rec.u.transpose(trial_major),
-        "u_par": np.broadcast_to(rec.a_task.T[:, :, None], (ntrial, nstep, n)),
-        "u_perp": rec.u_perp.transpose(trial_major),
-    }
-    extra["estimate_rate"] = rec.estimate[:, 1].transpose(trial_major)
-    return signals, extra

@@ -7,77 +7,26 @@ generator yields, step after step, three unit normals per agent: process
 noise on [force, rate], then measurement noise (layout (nstep, 3, N)). Drawn
 in blocks, the stream is the same as drawn at once.
 
-Both plants draw them in compiled code with `step_noise`, from the
-generators' own state (`ipms_mj.ziggurat`: numpy's own numbers).
+Both plants draw them in compiled code (`ipms_mj._native.noise.step_noise`),
+from the generators' own state (`ipms_mj._native.ziggurat`: numpy's own
+numbers).
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
 from collections.abc import Iterator
 
-import numba
 import numpy as np
 
-from ipms_mj import jitcache, ziggurat
+from ipms_mj._native import noise as native_noise
+from ipms_mj._native import ziggurat
 
 
 def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.random.Generator]:
     """(shares generator, noise generator) of trial `trial` of a run seeded `seed`."""
     shares_seq, noise_seq = np.random.SeedSequence(seed, spawn_key=(trial,)).spawn(2)
     return np.random.default_rng(shares_seq), np.random.default_rng(noise_seq)
-
-
-@numba.njit(cache=True, inline="always")
-def step_noise(generator, scale, out):
-    """One step's noise of one trial, from its generator: out (3, N) = [w_force, w_rate, v].
-
-    Draws the step's 3N unit normals n (rows n0, n1, n2, in this order) and
-    scales them: w_force = c00 n0 (N), w_rate = c11 n1 + c10 n0 (N/s),
-    v = sd n2 (N), with scale = (c00, c10, c11, sd) (`Noise.scale`).
-
-    Args:
-      generator: (ziggurat.NADDRESSES,) int64 `ziggurat.addresses` of the generator.
-      scale: (4,) float64.
-      out: (3, N) float64, written.
-    """
-    n = out.shape[1]
-    for j in range(3):
-        for i in range(n):
-            out[j, i] = ziggurat.standard_normal(generator)
-    for i in range(n):
-        out[1, i] = out[1, i] * scale[2] + scale[1] * out[0, i]
-        out[0, i] = out[0, i] * scale[0]
-        out[2, i] = out[2, i] * scale[3]
-
-
-@numba.njit(cache=True)
-def _draw_block(generators, scale, out):
-    """Fill out (m, 3, ntrial, N) with m steps' noise of every trial, each trial's in step order."""
-    m, _, ntrial, n = out.shape
-    step = np.empty((3, n))
-    for t in range(ntrial):
-        for j in range(m):
-            step_noise(generators[t], scale, step)
-            out[j, :, t, :] = step
-
-
-_BUILD = (jitcache.fingerprint(ziggurat),)
-"""The source of the compiled code `_draw_block` inlines from another module."""
-
-
-@numba.njit(cache=True)
-def _built_with():
-    """`_BUILD` as it was when the cached `_draw_block` was compiled."""
-    return _BUILD
-
-
-@functools.cache
-def _fresh_draw_block():
-    """`_draw_block`, recompiled if its cache holds code of another `ziggurat` (`jitcache`)."""
-    jitcache.refresh(_built_with, _BUILD, _draw_block)
-    return _draw_block
 
 
 class Noise:
@@ -138,14 +87,14 @@ class Noise:
             self._block = np.zeros(shape)
         if self._generators is not None:
             with self._locked() as generators:
-                _fresh_draw_block()(generators, self.scale, self._block)
+                native_noise.draw_block(generators, self.scale, self._block)
         return self._block[:, :2], self._block[:, 2]
 
     @contextlib.contextmanager
     def lent(self) -> Iterator[np.ndarray | None]:
         """Lend the trials' generators to compiled code that draws the noise itself.
 
-        That code draws each trial's noise with `step_noise`, step after step
+        That code draws each trial's noise with `_native.noise.step_noise`, step after step
         from step 0 (the numbers `block` would give). Meanwhile each
         generator's lock is held, so no Python code draws from it; afterwards
         the stream's position is not known here, and `block` refuses to go on.

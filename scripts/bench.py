@@ -32,7 +32,7 @@ the allocator reuses it afterwards). JSON keys are stable:
   (one `Batch.step` per block of `apparatus.BLOCK_STEPS` control periods)
   with constant controls (target plus preload) and no control callback.
   Like the closed loop, it runs with MuJoCo's profiling timers off
-  (`callback.timers_off`), so that both measure the same physics.
+  (`ipms_mj._native.mjlib.timers_off`), so that both measure the same physics.
 - apparatus_closed_over_open: their ratio (target >= 0.8), at --threads: the
   median over paired runs (open, then closed), with _min and _max beside it,
   because this shared virtual machine's speed drifts by +-20 % between runs.
@@ -45,7 +45,7 @@ the allocator reuses it afterwards). JSON keys are stable:
   noise and recording, so what they alone cost.
 - apparatus_timers_slowdown: the open loop with the profiling timers that
   the MuJoCo Python bindings install by default, over the same without
-  (median over the same pairs): what `callback.timers_off` saves.
+  (median over the same pairs): what `timers_off` saves.
 - apparatus_closed_over_open_1thread: the same ratio on one thread.
 - apparatus_batch_s: one closed-loop apparatus batch of the full size
   (182 trials x 23 s), s, for the absolute figure.
@@ -63,7 +63,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import io
 import json
 import platform
@@ -72,16 +71,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import mujoco
 import mujoco.batch
-import numba
 import numpy as np
 
 from ipms_mj import analysis, cli, laws, runner
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
+from ipms_mj._native.mjlib import timers_off
+from ipms_mj._native.replay import replay, step_blocks
 from ipms_mj.plants import apparatus
-from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
 
@@ -176,7 +174,8 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     """Closed-loop apparatus throughput over open-loop Batch.step with constant controls."""
     short = config_mod.from_dict({"trial": {"duration_s": min(3.0, cfg.trial.duration_s)}}, cfg)
     model = apparatus.build(short.apparatus)
-    nsub, nstep = apparatus.substeps(short), short.trial.nstep
+    nsub = apparatus.substeps(short.trial.dt_s, short.apparatus.timestep_s)
+    nstep = short.trial.nstep
     physics_steps = ntrial * nsub * (nstep - 1)
 
     def fresh_batch() -> mujoco.batch.Batch:
@@ -188,8 +187,8 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     def open_loop(timers: bool = False):
         batch = fresh_batch()
         batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
-        with contextlib.nullcontext() if timers else cb.timers_off():
-            _step_blocks(batch, nstep, nsub)
+        with contextlib.nullcontext() if timers else timers_off():
+            step_blocks(batch, nstep, nsub, apparatus.BLOCK_STEPS)
 
     def closed_loop():
         return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
@@ -199,11 +198,11 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     commands = np.ascontiguousarray(closed.actuator_force.transpose(1, 0, 2))
     commands += short.apparatus.preload_n
 
-    def replay():
+    def replayed():
         batch = fresh_batch()
         qpos = batch.bind("qpos")
         qpos[:, :] = closed.qpos[:, 0]  # the closed loop's start (fingers at the preload)
-        _replay(batch, commands, nsub)
+        replay(batch, commands, nsub, apparatus.BLOCK_STEPS)
         return qpos
 
     def timed(fn: Callable[[], object]) -> float:
@@ -215,9 +214,9 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     # timers), so that each pair sees the same state of this shared machine;
     # the figures are medians over pairs.
     open_loop()
-    if not np.array_equal(replay(), closed.qpos[:, -1]):
+    if not np.array_equal(replayed(), closed.qpos[:, -1]):
         raise RuntimeError("the replayed commands did not reproduce the closed loop")
-    times = np.array([[timed(open_loop), timed(closed_loop), timed(replay),
+    times = np.array([[timed(open_loop), timed(closed_loop), timed(replayed),
                        timed(lambda: open_loop(timers=True))] for _ in range(max(repeat, 5))])
     open_s, closed_s = np.median(times[:, :2], axis=0)
     ratios = times[:, 0] / times[:, 1]
@@ -234,49 +233,6 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         runner.run(cfg, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)
         out["apparatus_batch_s"] = time.perf_counter() - start
     return out
-
-
-@numba.cfunc(numba.types.void(numba.types.voidptr, numba.types.voidptr))
-def _replay_control(m, d):  # noqa: ARG001 (MuJoCo's signature)
-    """mjcb_control replaying a table of controls: userdata = [tag, table slots, row]."""
-    userdata = numba.carray(cb._f64_field(d, cb._USERDATA), cb.USERDATA_SLOTS)
-    if userdata[0] != cb.TAG:
-        return
-    # slots: table, nstep, ntrial, substeps per period, the timestep (s) as a 1-array
-    slots = numba.carray(cb._i64_ptr(np.int64(userdata[1])), 5)
-    table = numba.carray(cb._f64_ptr(slots[0]), (slots[1], slots[2], 4))
-    timestep = numba.carray(cb._f64_ptr(slots[4]), 1)[0]
-    substep = np.int64(np.round(cb._f64(d, cb._TIME) / timestep))
-    k = substep // slots[3]
-    if substep % slots[3] == 0 and k + 1 < slots[1]:
-        ctrl = numba.carray(cb._f64_field(d, cb._CTRL), 4)
-        for i in range(4):
-            ctrl[i] = table[k + 1, np.int64(userdata[2]), i]
-
-
-def _replay(batch: mujoco.batch.Batch, commands: np.ndarray, nsub: int) -> None:
-    """Step `batch` through the (nstep, ntrial, 4) actuator controls, as the closed loop does."""
-    nstep, ntrial = commands.shape[:2]
-    timestep = np.array([batch.get_model(0).opt.timestep])
-    slots = np.array([commands.ctypes.data, nstep, ntrial, nsub, timestep.ctypes.data],
-                     dtype=np.int64)
-    userdata = batch.bind("userdata")
-    userdata[:, 0], userdata[:, 1], userdata[:, 2] = cb.TAG, slots.ctypes.data, np.arange(ntrial)
-    batch.bind("ctrl")[:] = commands[0]
-    pointer = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(_replay_control.address)
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(pointer)
-    try:
-        with cb.timers_off():
-            _step_blocks(batch, nstep, nsub)
-    finally:
-        mujoco.set_mjcb_control(previous)
-
-
-def _step_blocks(batch: mujoco.batch.Batch, nstep: int, nsub: int) -> None:
-    """Step `batch` through nstep - 1 control periods, one `Batch.step` per block (as the loop)."""
-    for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-        batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
 
 def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, float]:

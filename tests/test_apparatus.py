@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from conftest import make_config
 
-from controllers.law import Record
 from ipms_mj import config as config_mod
-from ipms_mj import laws, presets, runner
+from ipms_mj import presets, runner
 from ipms_mj.laws import process_cov
-from ipms_mj.plants import apparatus, callback
+from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
 from ipms_mj.trials import AGENT_SIGNALS
 
@@ -126,7 +125,7 @@ def test_control_period_must_be_whole_physics_steps():
     cfg = make_config("apparatus.timestep_s=0.0003")
     with pytest.raises(config_mod.ConfigError, match="apparatus.timestep_s: must divide"):
         runner.run(cfg, ntrial=1, plant=Plant.APPARATUS)
-    assert apparatus.substeps(make_config()) == 2
+    assert apparatus.substeps(make_config().trial.dt_s, make_config().apparatus.timestep_s) == 2
 
 
 def test_lost_contact_fails_that_trial_and_keeps_the_others():
@@ -153,15 +152,10 @@ def test_lost_contact_fails_that_trial_and_keeps_the_others():
 
 
 def _simulate(cfg, progress=None):
-    """apparatus.simulate of 3 trials as the runner calls it."""
-    model = apparatus.build(cfg.apparatus)
-    law = laws.law_params(cfg)
+    """The apparatus plant's chunk of 3 trials as the runner simulates it: failures, messages."""
     shares, noise = runner.trial_inputs(cfg, 0, [0, 1, 2])
-    nstep = cfg.trial.nstep
-    return apparatus.simulate(
-        law, cfg, model, shares, noise, measured_out=np.empty((nstep, 3, 4)),
-        rec=Record.empty(nstep, 3, 4), app=apparatus.ApparatusRecord.empty(nstep, 3, model.nq),
-        progress=progress)
+    chunk = apparatus.ApparatusPlant.from_config(cfg).simulate(shares, noise, progress=progress)
+    return chunk.failed_at, chunk.messages
 
 
 def test_unstable_physics_fails_its_trial_only(monkeypatch, tmp_path):
@@ -199,11 +193,11 @@ def test_nan_in_the_loop_fails_its_trial_at_that_sample(monkeypatch):
 
     def progress(_):
         if not kicked:
-            contexts[0].array(callback.COMMAND)[2, 0, 1] = np.nan  # finger 1's force command
+            contexts[0].array("command")[2, 0, 1] = np.nan  # finger 1's force command
             kicked.append(True)
 
-    apparatus_context = apparatus._context
-    monkeypatch.setattr(apparatus, "_context", context)
+    apparatus_context = apparatus.ApparatusPlant._context
+    monkeypatch.setattr(apparatus.ApparatusPlant, "_context", context)
     step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
     assert step.tolist() == [-1, -1, apparatus.BLOCK_STEPS]
     assert messages[2].startswith(f"state became NaN or inf at step {apparatus.BLOCK_STEPS} ")

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from conftest import make_config
 
-from ipms_mj.plants import apparatus, callback, mjlayout
+from ipms_mj._native import callback, mjlayout
+from ipms_mj._native.mjlib import library
+from ipms_mj.plants import apparatus
 
 _FOREIGN = """
 <mujoco>
@@ -79,7 +81,7 @@ def test_timers_are_off_inside_and_restored_after():
     model = mujoco.MjModel.from_xml_string(_FOREIGN.format(nuser=0))
     data = mujoco.MjData(model)  # the bindings' first MjData installs their timer
     step_timer = data.timer[mujoco.mjtTimer.mjTIMER_STEP]
-    timer = ctypes.c_void_p.in_dll(callback._library(), "mjcb_time")
+    timer = ctypes.c_void_p.in_dll(library(), "mjcb_time")
     before = timer.value
     assert before is not None
     with callback.installed():

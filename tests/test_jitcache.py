@@ -6,7 +6,7 @@ import subprocess
 import sys
 import textwrap
 
-from ipms_mj.plants import callback
+from ipms_mj._native import callback
 
 _DEPENDENCY = """
 import numba
@@ -20,7 +20,7 @@ _USER = """
 import functools
 import numba
 import dependency
-from ipms_mj import jitcache
+from ipms_mj._native import jitcache
 
 _BUILD = (jitcache.fingerprint(dependency),)
 

@@ -8,7 +8,8 @@ import numba
 import numpy as np
 import pytest
 
-from ipms_mj import streams, ziggurat
+from ipms_mj._native import noise as native_noise
+from ipms_mj._native import ziggurat
 from ipms_mj.streams import Noise, trial_generators
 
 
@@ -53,7 +54,7 @@ def _draw_steps(generators, scale, out):
     """out (m, 3, ntrial, N): each trial's noise, step after step, as the apparatus draws it."""
     for t in range(out.shape[2]):
         for j in range(out.shape[0]):
-            streams.step_noise(generators[t], scale, out[j, :, t, :])
+            native_noise.step_noise(generators[t], scale, out[j, :, t, :])
 
 
 def test_lent_noise_is_the_blocks_noise():

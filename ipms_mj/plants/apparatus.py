@@ -14,7 +14,7 @@ off only if its command falls below -p.
 
 Physics substeps between control updates (`apparatus.timestep_s`); all trials
 of a chunk run in one `mujoco.batch.Batch`, and the law runs inside the
-physics, as MuJoCo's control callback (`ipms_mj.plants.callback`), on the
+physics, as MuJoCo's control callback (`ipms_mj._native.callback`), on the
 batch's threads; each `Batch.step` call advances `BLOCK_STEPS` control
 periods. By default sample k's pad forces are those of the last physics
 substep before t_k (a latency of one timestep, 0.5 ms);
@@ -35,22 +35,23 @@ reads no contact force for longer than ``apparatus.max_contact_loss_s``.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 
 import mujoco
 import mujoco.batch
 import numpy as np
 
-from controllers.law import LawParams, Record, TeamController
-from ipms_mj import ziggurat
+from controllers.law import LawParams, TeamController
+from ipms_mj._native import callback, mjlayout, ziggurat
+from ipms_mj._native.context import Context
 from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.plants import callback, mjcf, mjlayout
+from ipms_mj.laws import law_params
+from ipms_mj.plants import base, mjcf
 from ipms_mj.streams import Noise
 
 BLOCK_STEPS = 128
-"""Control steps per noise block."""
+"""Control steps per `Batch.step` call."""
 
 CONTACT_EPS_N = 1e-9
 """A pad force at or below this counts as no contact (N)."""
@@ -59,19 +60,23 @@ SIGNALS = ("contact_force", "actuator_force", "beam_angle", "qpos")
 """Apparatus signals the plant records beside the common ones."""
 
 
-def substeps(config: Config) -> int:
+def substeps(dt_s: float, timestep_s: float) -> int:
     """Physics steps per control period.
+
+    Args:
+      dt_s: control period, s.
+      timestep_s: physics timestep, s.
 
     Raises:
       ConfigError: if the control period is not a whole number of physics steps.
     """
-    ratio = config.trial.dt_s / config.apparatus.timestep_s
+    ratio = dt_s / timestep_s
     count = round(ratio)
     if count < 1 or abs(ratio - count) > 1e-9 * ratio:
         raise ConfigError(
             f"apparatus.timestep_s: must divide the control period 1/trial.control_rate_hz = "
-            f"{config.trial.dt_s:g} s into a whole number of physics steps, got "
-            f"{config.apparatus.timestep_s:g} s ({ratio:.6g} steps)")
+            f"{dt_s:g} s into a whole number of physics steps, got {timestep_s:g} s "
+            f"({ratio:.6g} steps)")
     return count
 
 
@@ -80,7 +85,7 @@ def check(config: Config) -> None:
     if config.agents.names != FINGER_NAMES:
         raise ConfigError(f"agents.names: the apparatus has the four pads {list(FINGER_NAMES)}, "
                           f"got {list(config.agents.names)}")
-    substeps(config)
+    substeps(config.trial.dt_s, config.apparatus.timestep_s)
 
 
 def build(params: ApparatusParams) -> mujoco.MjModel:
@@ -88,172 +93,122 @@ def build(params: ApparatusParams) -> mujoco.MjModel:
     return mjcf.build_model(params)
 
 
-@dataclasses.dataclass(frozen=True)
-class ApparatusRecord:
-    """Time-major apparatus signals, row k at sample k.
+class ApparatusPlant:
+    """The law closing the loop on the MuJoCo seesaw (`base.PlantProtocol`).
 
     Attributes:
-      contact_force: (nstep, ntrial, 4) pad normal force, noise-free, N
-        (with the preload).
-      force: (nstep, ntrial, 4) the same, tared: minus its value at t = 0, N.
-      command: (nstep, 2, ntrial, 4) the agents' force command [force (N),
-        rate (N/s)] at t_k; force k is the actuator force applied over
-        [t_k-1, t_k).
-      beam_angle: (nstep, ntrial) beam tilt at t_k, rad (positive: B's end down).
-      qpos: (nstep, ntrial, nq) joint positions (beam hinge rad, fingers m).
+      law: the controllers' parameters; their control period is the plant's.
+      params: the apparatus's physical parameters.
+      model: the compiled model of `params`.
+      nsub: physics steps per control period.
+      threads: MuJoCo batch threads (0: all cores); results do not depend on it.
     """
 
-    contact_force: np.ndarray
-    force: np.ndarray
-    command: np.ndarray
-    beam_angle: np.ndarray
-    qpos: np.ndarray
+    def __init__(self, law: LawParams, params: ApparatusParams, *, threads: int = 0):
+        """Build the model of `params` and check it against the compiled callback.
+
+        Raises:
+          ConfigError: if the law is not of the four fingers, or its control
+            period is not a whole number of physics steps.
+        """
+        if law.nagent != len(FINGER_NAMES):
+            raise ConfigError(f"agents.names: the apparatus has the four pads "
+                              f"{list(FINGER_NAMES)}, got {law.nagent} agents")
+        self.law, self.params, self.threads = law, params, threads
+        self.nsub = substeps(law.dt_s, params.timestep_s)
+        self.model = build(params)
+        mjlayout.check(self.model)
+        self._ids = mjcf.ApparatusIds.from_model(self.model)
 
     @classmethod
-    def empty(cls, nstep: int, ntrial: int, nq: int) -> ApparatusRecord:
-        """Uninitialised arrays, stored trial-major (`trial_major`) in these time-major shapes."""
-        n, by_trial = len(FINGER_NAMES), (1, 0, 2)
-        return cls(np.empty((ntrial, nstep, n)).transpose(by_trial),
-                   np.empty((ntrial, nstep, n)).transpose(by_trial),
-                   np.empty((ntrial, nstep, 2, n)).transpose(1, 2, 0, 3),
-                   np.empty((ntrial, nstep)).T, np.empty((ntrial, nstep, nq)).transpose(by_trial))
+    def from_config(cls, config: Config, *, threads: int = 0) -> ApparatusPlant:
+        """The plant of `config`'s law and apparatus section (`check`ed first)."""
+        check(config)
+        return cls(law_params(config), config.apparatus, threads=threads)
 
-    def rows(self, cols: slice) -> ApparatusRecord:
-        """The record restricted to trials `cols` (views)."""
-        return ApparatusRecord(self.contact_force[:, cols], self.force[:, cols],
-                               self.command[:, :, cols], self.beam_angle[:, cols],
-                               self.qpos[:, cols])
+    def simulate(self, shares: np.ndarray, noise: Noise, *,
+                 progress: Callable[[int], None] | None = None) -> base.Chunk:
+        """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
 
+        The controller runs inside the physics (`ipms_mj._native.callback`);
+        each `Batch.step` call advances a block of `BLOCK_STEPS` control
+        periods. The chunk's arrays are the common ones, then `SIGNALS`:
+        contact_force (ntrial, nstep, 4) the pad forces, noise-free, with the
+        preload, N (``force`` is the same tared: minus its value at t = 0);
+        actuator_force (ntrial, nstep, 4) the force command applied over
+        [t_k-1, t_k), N (``rate`` is its rate, N/s); beam_angle (ntrial,
+        nstep) at t_k, rad (positive: B's end down); qpos (ntrial, nstep, nq)
+        joint positions (beam hinge rad, fingers m).
+        """
+        law, model, ids, params = self.law, self.model, self._ids, self.params
+        ntrial, nstep = shares.shape[0], law.nstep
+        batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=self.threads)
+        ctrl_in, sensors, qpos = batch.bind("ctrl"), batch.bind("sensordata"), batch.bind("qpos")
+        batch.reset(keyframe=model.key("home").id)
+        qpos[:, ids.finger_qpos_adr] += params.preload_n / params.contact_stiffness_n_per_m
+        ctrl_in[:, ids.actuator_id] = params.preload_n
+        batch.forward()
+        tare = sensors[:, ids.pad_force_adr].copy()
+        n = tare.shape[1]
+        arrays = base.common_arrays(ntrial, nstep, n)
+        arrays.update(contact_force=np.empty((ntrial, nstep, n)),
+                      actuator_force=np.empty((ntrial, nstep, n)),
+                      beam_angle=np.empty((ntrial, nstep)),
+                      qpos=np.empty((ntrial, nstep, model.nq)))
+        ctx = self._context(TeamController(law, shares), tare, sensors, noise, arrays)
+        callback.claim(batch, ctx.address)
+        warned = _Warnings(ntrial)
+        with callback.installed(), noise.lent() as generators:
+            ctx.set(noisy=int(generators is not None))
+            ctx.point(generators=np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
+                      if generators is None else generators)
+            for start in range(0, nstep, BLOCK_STEPS):
+                stop = min(start + BLOCK_STEPS, nstep)
+                ctx.set(block_start=start, block_len=stop - start, first_k=start)
+                periods = stop - start - (stop == nstep)  # the last sample needs no physics after
+                if periods:
+                    batch.step(nstep=self.nsub * periods)
+                if stop == nstep:
+                    ctx.set(first_k=nstep - 1)
+                    batch.forward()  # runs the callback at the last sample
+                warned.check(start, stop, ctx.array("next_k"), batch.warning)
+                if progress is not None:
+                    progress(stop - start)
+        # a failed trial's samples from its failure on were not written: the runner sets them NaN
+        failed_at, messages = _failures(ctx, warned, law.dt_s)
+        return base.Chunk(arrays, failed_at, messages)
 
-def simulate(
-    law: LawParams,
-    config: Config,
-    model: mujoco.MjModel,
-    shares: np.ndarray,
-    noise: Noise,
-    *,
-    measured_out: np.ndarray,
-    rec: Record,
-    app: ApparatusRecord,
-    threads: int = 0,
-    progress: Callable[[int], None] | None = None,
-) -> tuple[np.ndarray, list[str]]:
-    """Run a batch of trials of the closed loop on the apparatus.
-
-    The controller runs inside the physics (`ipms_mj.plants.callback`); each
-    `Batch.step` call advances a block of `BLOCK_STEPS` control periods.
-
-    Args:
-      law: the controllers' parameters.
-      config: the configuration (its apparatus section built `model`).
-      model: the compiled apparatus.
-      shares: (ntrial, 4) sharing ratios.
-      noise: the trials' noise.
-      measured_out: (nstep, ntrial, 4) to fill with the measured force, N.
-      rec: the controller's record to fill.
-      app: the apparatus record to fill.
-      threads: batch threads (0: all cores).
-      progress: called with the number of control steps just completed.
-
-    Returns:
-      (ntrial,) first failed step of each trial or -1, and a message per
-      trial ("" where it did not fail).
-    """
-    mjlayout.check(model)
-    ntrial, nstep, nsub = shares.shape[0], law.nstep, substeps(config)
-    ids = mjcf.ApparatusIds.from_model(model)
-    batch = mujoco.batch.Batch(model, nsim=ntrial, nthread=threads)
-    ctrl_in, sensors, qpos = batch.bind("ctrl"), batch.bind("sensordata"), batch.bind("qpos")
-    userdata = batch.bind("userdata")
-    batch.reset(keyframe=model.key("home").id)
-    preload = config.apparatus.preload_n
-    qpos[:, ids.finger_qpos_adr] += preload / config.apparatus.contact_stiffness_n_per_m
-    ctrl_in[:, ids.actuator_id] = preload
-    batch.forward()
-    tare = sensors[:, ids.pad_force_adr].copy()
-    team = TeamController(law, shares)
-    outputs = {callback.MEASURED: measured_out, callback.ESTIMATE: rec.estimate, callback.U: rec.u,
-               callback.A_TASK: rec.a_task, callback.U_PERP: rec.u_perp,
-               callback.CONTACT: app.contact_force, callback.FORCE: app.force,
-               callback.COMMAND_REC: app.command,
-               callback.BEAM: app.beam_angle, callback.QPOS_REC: app.qpos}
-    # the callback writes each trial's samples in its own contiguous run of memory
-    by_trial = {slot: _trial_major(arr) for slot, arr in outputs.items()}
-    work = {slot: arr if arr.flags.c_contiguous else np.empty(arr.shape)
-            for slot, arr in by_trial.items()}
-    ctx = _context(law, config, model, ids, team, tare, sensors, noise, work)
-    userdata[:, 0], userdata[:, 1], userdata[:, 2] = callback.TAG, ctx.address, np.arange(ntrial)
-    warned = _Warnings(ntrial)
-    with callback.installed(), noise.lent() as generators:
-        ctx.set(callback.NOISY, int(generators is not None))
-        ctx.point(callback.GENERATORS, np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
-                  if generators is None else generators)
-        for start in range(0, nstep, BLOCK_STEPS):
-            stop = min(start + BLOCK_STEPS, nstep)
-            ctx.set(callback.BLOCK_START, start)
-            ctx.set(callback.BLOCK_LEN, stop - start)
-            ctx.set(callback.FIRST_K, start)
-            periods = stop - start - (stop == nstep)  # the last sample needs no physics after it
-            if periods:
-                batch.step(nstep=nsub * periods)
-            if stop == nstep:
-                ctx.set(callback.FIRST_K, nstep - 1)
-                batch.forward()  # runs the callback at the last sample
-            warned.check(start, stop, ctx.array(callback.NEXT_K), batch.warning)
-            if progress is not None:
-                progress(stop - start)
-    for slot, arr in by_trial.items():
-        if work[slot] is not arr:
-            arr[...] = work[slot]
-    # a failed trial's samples from its failure on were not written: the runner sets them to NaN
-    return _failures(ctx, warned, law.dt_s)
-
-
-def _trial_major(arr: np.ndarray) -> np.ndarray:
-    """A time-major (nstep, [2,] ntrial, ...) record as a trial-major (ntrial, nstep, ...) view."""
-    if arr.ndim == 2:
-        return arr.T
-    return arr.transpose(2, 0, 1, 3) if arr.ndim == 4 else arr.transpose(1, 0, 2)
-
-
-def _context(law: LawParams, config: Config, model: mujoco.MjModel, ids: mjcf.ApparatusIds,  # noqa: PLR0913, PLR0917
-             team: TeamController, tare: np.ndarray, sensors: np.ndarray, noise: Noise,
-             outputs: dict[int, np.ndarray]) -> callback.Context:
-    """The callback's context of a batch: sizes, the law, its state and where samples go."""
-    cb = callback
-    ctx = cb.Context()
-    ntrial, n = tare.shape
-    sizes = {cb.NSTEP: law.nstep, cb.NTRIAL: ntrial, cb.NAGENT: n, cb.NQ: model.nq,
-             cb.NU: model.nu, cb.NSENSORDATA: model.nsensordata, cb.NSUB: substeps(config),
-             cb.CURRENT_SENSORS: int(config.apparatus.current_sensors),
-             cb.BEAM_ADR: ids.beam_angle_adr,
-             cb.MAX_LOST: int(np.ceil(config.apparatus.max_contact_loss_s / law.dt_s))}
-    for slot, value in sizes.items():
-        ctx.set(slot, int(value))
-    params = np.zeros(cb.NPARAMS)
-    params[[cb.DT, cb.TIMESTEP, cb.PRELOAD, cb.CONTACT_EPS]] = (
-        law.dt_s, model.opt.timestep, config.apparatus.preload_n, CONTACT_EPS_N)
-    params[cb.C00:cb.SD + 1] = noise.scale
-    if sensors.shape != (ntrial, model.nsensordata) or not sensors.flags.c_contiguous:
-        raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, nsensordata) "
-                           f"array (shape {sensors.shape}, strides {sensors.strides})")
-    arrays = {cb.PARAMS: params, cb.GAINS: law.gains, cb.OFFSET: law.task.offset,
-              cb.MATRIX: team.matrix, cb.BIAS: team.bias, cb.TARE: tare,
-              cb.PRIOR: team.prior.transpose(1, 0, 2),
-              cb.COMMAND: np.zeros((ntrial, 2, n)), cb.NOISE: np.zeros((ntrial, 3, n)),
-              cb.SENSORS: sensors,
-              cb.PAD_ADR: ids.pad_force_adr, cb.ACT_ID: ids.actuator_id,
-              cb.NEXT_K: np.zeros(ntrial, dtype=np.int64),
-              cb.LAST_CONTACT: np.full((ntrial, n), -1, dtype=np.int64),
-              cb.FAIL_STEP: np.full(ntrial, -1, dtype=np.int64),
-              cb.FAIL_CAUSE: np.zeros(ntrial, dtype=np.int64),
-              cb.ACCELERATION_STAGE: cb.acceleration_stage()}
-    for slot, arr in arrays.items():
-        ctx.point(slot, np.ascontiguousarray(arr, dtype=np.int64 if arr.dtype.kind in "iu"
-                                             else np.float64))
-    for slot, arr in outputs.items():
-        ctx.point(slot, arr)  # written in place: must be C-contiguous float64 already
-    return ctx
+    def _context(self, team: TeamController, tare: np.ndarray, sensors: np.ndarray,
+                 noise: Noise, arrays: dict[str, np.ndarray]) -> Context:
+        """The callback's context of a chunk: sizes, the law, its state and where samples go."""
+        law, model, ids, params = self.law, self.model, self._ids, self.params
+        ntrial, n = tare.shape
+        if sensors.shape != (ntrial, model.nsensordata) or not sensors.flags.c_contiguous:
+            raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, "
+                               f"nsensordata) array (shape {sensors.shape}, strides "
+                               f"{sensors.strides})")
+        ctx = Context()
+        ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n, nq=model.nq, nu=model.nu,
+                nsensordata=model.nsensordata, nsub=self.nsub,
+                current_sensors=int(params.current_sensors), beam_adr=ids.beam_angle_adr,
+                max_lost=int(np.ceil(params.max_contact_loss_s / law.dt_s)),
+                dt_s=law.dt_s, timestep_s=params.timestep_s, preload_n=params.preload_n,
+                contact_eps_n=CONTACT_EPS_N)
+        inputs = {"scale": noise.scale, "gains": law.gains, "offset": law.task.offset,
+                  "matrix": team.matrix, "bias": team.bias, "tare": tare,
+                  "prior": team.prior.transpose(1, 0, 2), "post": np.zeros((ntrial, 2, n)),
+                  "command": np.zeros((ntrial, 2, n)), "noise": np.zeros((ntrial, 3, n)),
+                  "sensors": sensors, "pad_adr": ids.pad_force_adr, "act_id": ids.actuator_id,
+                  "next_k": np.zeros(ntrial, dtype=np.int64),
+                  "last_contact": np.full((ntrial, n), -1, dtype=np.int64),
+                  "fail_step": np.full(ntrial, -1, dtype=np.int64),
+                  "fail_cause": np.zeros(ntrial, dtype=np.int64),
+                  "acceleration_stage": callback.acceleration_stage()}
+        ctx.point(**{name: np.ascontiguousarray(arr, dtype=np.int64 if arr.dtype.kind in "iu"
+                                                else np.float64)
+                     for name, arr in inputs.items()})
+        ctx.point(**arrays)  # the chunk's records, written in place
+        return ctx
 
 
 class _Warnings:
@@ -282,17 +237,17 @@ class _Warnings:
         self._counts = counts
 
 
-def _failures(ctx: callback.Context, warned: _Warnings,
-              dt_s: float) -> tuple[np.ndarray, list[str]]:
+def _failures(ctx: Context, warned: _Warnings,
+              dt_s: float) -> tuple[np.ndarray, tuple[str, ...]]:
     """Each trial's first failed step (or -1) and its message.
 
     The callback fails a trial at a sample with NaN or inf in its loop, or
     whose pad has read no force for too long; MuJoCo's warnings date theirs
     (`_Warnings`); the earlier counts.
     """
-    step = ctx.array(callback.FAIL_STEP).copy()
-    cause = ctx.array(callback.FAIL_CAUSE)
-    max_lost_s = ctx.slots[callback.MAX_LOST] * dt_s
+    step = ctx.array("fail_step").copy()
+    cause = ctx.array("fail_cause")
+    max_lost_s = ctx["max_lost"] * dt_s
     messages = []
     for row in range(len(step)):
         if warned.step[row] >= 0 and (step[row] < 0 or warned.step[row] <= step[row]):
@@ -308,4 +263,4 @@ def _failures(ctx: callback.Context, warned: _Warnings,
                     f"{max_lost_s:g} s")
         k = int(step[row])
         messages.append(f"{text} at step {k} (t = {k * dt_s:.6g} s)")
-    return step, messages
+    return step, tuple(messages)

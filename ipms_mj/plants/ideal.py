@@ -11,67 +11,73 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers import kernels
-from controllers.law import LawParams, Record, TeamController
+from controllers.law import LawParams, TeamController
+from ipms_mj.config import Config
+from ipms_mj.laws import law_params
+from ipms_mj.plants import base
 from ipms_mj.streams import Noise
 
 BLOCK_STEPS = 128
 """Steps per noise block (its buffers stay in cache), per compiled call and per
 NaN/inf check."""
 
-
-def simulate(
-    law: LawParams,
-    shares: np.ndarray,
-    noise: Noise,
-    *,
-    state_out: np.ndarray,
-    measured_out: np.ndarray,
-    rec: Record,
-    progress: Callable[[int], None] | None = None,
-) -> np.ndarray:
-    """Run a batch of trials of the closed loop on the ideal plant.
-
-    Args:
-      law: the controllers' parameters.
-      shares: (ntrial, N) sharing ratios.
-      noise: the trials' noise.
-      state_out: (nstep, 2, ntrial, N) to fill with the true [force (N), rate (N/s)].
-      measured_out: (nstep, ntrial, N) to fill with the measured force, N.
-      rec: the controller's record to fill.
-      progress: called with the number of steps just completed.
-
-    Returns:
-      (ntrial,) the first step at which each trial's state was NaN or inf, or -1.
-    """
-    ntrial = shares.shape[0]
-    ctrl = TeamController(law, shares)
-    failed_at = np.full(ntrial, -1)
-    state = np.zeros(state_out.shape[1:])  # [force, rate] of every trial and agent
-    for start in range(0, law.nstep, BLOCK_STEPS):
-        stop = min(start + BLOCK_STEPS, law.nstep)
-        w, v = noise.block(start, stop)
-        kernels.ideal_steps(start, law.gains, law.task.offset, ctrl.matrix, ctrl.bias,
-                            law.dt_s, w, v, state, ctrl.prior, state_out, measured_out,
-                            rec.estimate, rec.u, rec.a_task, rec.u_perp)
-        if not np.isfinite(state).all():
-            _mark_failures((state_out, measured_out, rec.estimate, rec.u), failed_at,
-                           start, stop)
-        if progress is not None:
-            progress(stop - start)
-    return failed_at
+_CHECKED = ("force", "rate", "measured", "estimate", "estimate_rate", "u")
+"""The arrays whose first non-finite sample dates a trial's failure."""
 
 
-def _mark_failures(arrays: tuple[np.ndarray, ...], failed_at: np.ndarray, start: int,
+class IdealPlant:
+    """The law closing the loop on N noisy double integrators (`base.PlantProtocol`)."""
+
+    def __init__(self, law: LawParams):
+        """The plant of a law.
+
+        Args:
+          law: the controllers' parameters (their control period and steps are the plant's).
+        """
+        self.law = law
+
+    @classmethod
+    def from_config(cls, config: Config, *, threads: int = 0) -> IdealPlant:  # noqa: ARG003
+        """The plant of `config`'s law; it runs on one thread whatever `threads` says."""
+        return cls(law_params(config))
+
+    def simulate(self, shares: np.ndarray, noise: Noise, *,
+                 progress: Callable[[int], None] | None = None) -> base.Chunk:
+        """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
+
+        A trial fails at its first step whose state is NaN or inf.
+        """
+        law = self.law
+        ntrial, n = shares.shape
+        ctrl = TeamController(law, shares)
+        arrays = base.common_arrays(ntrial, law.nstep, n)
+        failed_at = np.full(ntrial, -1)
+        state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
+        for start in range(0, law.nstep, BLOCK_STEPS):
+            stop = min(start + BLOCK_STEPS, law.nstep)
+            w, v = noise.block(start, stop)
+            kernels.ideal_steps(start, law.gains, law.task.offset, ctrl.matrix, ctrl.bias,
+                                law.dt_s, w, v, state, ctrl.prior, *arrays.values())
+            if not np.isfinite(state).all():
+                _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
+            if progress is not None:
+                progress(stop - start)
+        messages = tuple("" if k < 0 else
+                         f"state became NaN or inf at step {k} (t = {k * law.dt_s:.6g} s)"
+                         for k in failed_at)
+        return base.Chunk(arrays, failed_at, messages)
+
+
+def _mark_failures(arrays: list[np.ndarray], failed_at: np.ndarray, start: int,
                    stop: int) -> None:
     """Record each newly failed trial's first non-finite step in steps start..stop-1.
 
     NaN and inf never turn finite again in this linear loop (overflow is
     silent in the compiled loop), so checking the state once per block finds
-    every failure. Arrays are (nstep, ..., ntrial, N).
+    every failure. Arrays are (ntrial, nstep, N).
     """
-    bad = np.zeros((stop - start, len(failed_at)), dtype=bool)
+    bad = np.zeros((len(failed_at), stop - start), dtype=bool)
     for arr in arrays:
-        block = ~np.isfinite(arr[start:stop])
-        bad |= block.any(axis=-1).reshape(stop - start, -1, len(failed_at)).any(axis=1)
-    for row in np.flatnonzero(bad.any(axis=0) & (failed_at < 0)):
-        failed_at[row] = start + int(np.argmax(bad[:, row]))
+        bad |= ~np.isfinite(arr[:, start:stop]).all(axis=-1)
+    for row in np.flatnonzero(bad.any(axis=1) & (failed_at < 0)):
+        failed_at[row] = start + int(np.argmax(bad[row]))

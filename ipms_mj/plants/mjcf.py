@@ -26,6 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ipms_mj._native import callback
 from ipms_mj.apparatus_params import (
     FINGER_NAMES,
     ApparatusParams,
@@ -46,9 +47,9 @@ finger's own mass; the residual "inertance" is d / (1 - d) of the contact-space
 inertia, 0.1 % here (derivation in models/README.md, "Contact model").
 """
 
-USERDATA_SLOTS = 3
+USERDATA_SLOTS = callback.USERDATA_SLOTS
 """mjData.userdata entries of every variant, for the closed loop's bookkeeping
-(`ipms_mj.plants.callback`)."""
+(`ipms_mj._native.callback`)."""
 
 
 def load_spec() -> mujoco.MjSpec:

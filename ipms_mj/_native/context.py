@@ -1,0 +1,131 @@
+"""The apparatus callback's context, declared once: a C struct of named fields.
+
+One `Context` per batch holds what the compiled control callback reads and
+writes: sizes, parameters, and the addresses of the arrays it works on. It is
+a numpy structured scalar (`CONTEXT`), so Python sets its fields by name and
+the compiled code reads the same bytes by name (``ctx.nstep``) through
+`record`. Per-trial arrays are trial-major (ntrial, ...), records
+(ntrial, nstep, ...), all C-contiguous.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import types
+from numba.extending import intrinsic
+
+_FIELDS = (
+    # kind: "i" int64 value, "f" float64 value, "a" address of a float64 array, "n" of an int64 one
+    ("nstep", "i", "control samples per trial"),
+    ("ntrial", "i", "trials (simulations) of the batch"),
+    ("nagent", "i", "fingers N"),
+    ("nq", "i", "model.nq"),
+    ("nu", "i", "model.nu"),
+    ("nsensordata", "i", "model.nsensordata"),
+    ("nsub", "i", "physics steps per control period"),
+    ("first_k", "i", "first sample of the current Batch call (its sensors are in `sensors`)"),
+    ("block_start", "i", "first sample of the current block"),
+    ("block_len", "i", "samples in the current block"),
+    ("current_sensors", "i", "1: recompute the acceleration stage at t_k"),
+    ("beam_adr", "i", "sensordata index of the beam angle"),
+    ("max_lost", "i", "samples a pad may read no force before its trial fails"),
+    ("noisy", "i", "1: draw each sample's noise from `generators`"),
+    ("dt_s", "f", "control period, s"),
+    ("timestep_s", "f", "physics timestep, s"),
+    ("preload_n", "f", "actuator preload p, N"),
+    ("contact_eps_n", "f", "a pad force at or below this is no contact, N"),
+    ("scale", "a", "(4,) noise scale (c00, c10, c11, sd), `streams.Noise.scale`"),
+    ("gains", "a", "(nstep, 2) Kalman gains"),
+    ("offset", "a", "(nstep,) task-level offsets, N/s^2"),
+    ("matrix", "a", "(2, N, N + 1) command matrix"),
+    ("bias", "a", "(ntrial, N) share bias, N/s^2"),
+    ("tare", "a", "(ntrial, N) pad forces at t = 0, N"),
+    ("prior", "a", "(ntrial, 2, N) prior estimates [force (N), rate (N/s)]"),
+    ("post", "a", "(ntrial, 2, N) scratch: the posterior of the current sample"),
+    ("command", "a", "(ntrial, 2, N) force command state [force (N), rate (N/s)]"),
+    ("generators", "n", "(ntrial, ziggurat.NADDRESSES) noise generators (`Noise.lent`)"),
+    ("noise", "a", "(ntrial, 3, N) current sample's noise [w_force, w_rate, v]"),
+    ("sensors", "a", "(ntrial, nsensordata) the batch's bound sensordata"),
+    ("pad_adr", "n", "(N,) sensordata index of each pad's force"),
+    ("act_id", "n", "(N,) actuator of each finger"),
+    ("next_k", "n", "(ntrial,) next sample of each trial"),
+    ("last_contact", "n", "(ntrial, N) last sample each pad read a force"),
+    ("fail_step", "n", "(ntrial,) sample at which each trial failed, or -1"),
+    ("fail_cause", "n", "(ntrial,) NONFINITE, or the finger that lost contact"),
+    ("acceleration_stage", "n", "(4,) addresses of the acceleration stage's functions"),
+    ("measured", "a", "(ntrial, nstep, N) out: measured force, N"),
+    ("estimate", "a", "(ntrial, nstep, N) out: posterior force estimate, N"),
+    ("estimate_rate", "a", "(ntrial, nstep, N) out: posterior rate estimate, N/s"),
+    ("u", "a", "(ntrial, nstep, N) out: command, N/s^2"),
+    ("a_task", "a", "(ntrial, nstep) out: task-level command, N/s^2"),
+    ("u_perp", "a", "(ntrial, nstep, N) out: inter-agent command, N/s^2"),
+    ("contact_force", "a", "(ntrial, nstep, N) out: pad force, N"),
+    ("force", "a", "(ntrial, nstep, N) out: tared pad force, N"),
+    ("actuator_force", "a", "(ntrial, nstep, N) out: force command, N"),
+    ("rate", "a", "(ntrial, nstep, N) out: rate of the force command, N/s"),
+    ("beam_angle", "a", "(ntrial, nstep) out: beam angle, rad"),
+    ("qpos", "a", "(ntrial, nstep, nq) out: joint positions"),
+)
+
+CONTEXT = np.dtype([(name, np.float64 if kind == "f" else np.int64) for name, kind, _ in _FIELDS])
+"""The context's C layout: every field 8 bytes, in the order of `_FIELDS`."""
+
+_KINDS = {name: kind for name, kind, _ in _FIELDS}
+_ARRAY_DTYPES = {"a": np.float64, "n": np.int64}
+_RECORD = numba.from_dtype(CONTEXT)
+
+
+@intrinsic
+def _context_ptr(typingctx, address):  # noqa: ARG001 (numba's signature)
+    """An integer address as a pointer to a `CONTEXT` record."""
+    def codegen(context, builder, signature, args):  # noqa: ARG001
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+    return types.CPointer(_RECORD)(types.int64), codegen
+
+
+@numba.njit(inline="always")
+def record(address):
+    """The `CONTEXT` at `address`, whose fields compiled code reads and writes by name."""
+    return numba.carray(_context_ptr(address), 1)[0]
+
+
+class Context:
+    """A batch's context, and the arrays its address fields point to (kept alive)."""
+
+    def __init__(self):
+        """All fields zero."""
+        self._record = np.zeros(1, dtype=CONTEXT)
+        self._arrays: dict[str, np.ndarray] = {}
+
+    @property
+    def address(self) -> int:
+        """Address of the context, for the simulations' userdata."""
+        return self._record.ctypes.data
+
+    def __getitem__(self, name: str) -> int | float:
+        """A value field."""
+        return self._record[name][0].item()
+
+    def set(self, **values: float) -> None:
+        """Value fields, by name."""
+        for name, value in values.items():
+            if _KINDS[name] not in "if":
+                raise ValueError(f"context field {name!r} holds an array: use point()")
+            self._record[name] = value
+
+    def point(self, **arrays: np.ndarray) -> None:
+        """Address fields, by name: each array C-contiguous of the field's dtype, kept alive."""
+        for name, array in arrays.items():
+            if _KINDS[name] not in _ARRAY_DTYPES:
+                raise ValueError(f"context field {name!r} holds a value: use set()")
+            dtype = _ARRAY_DTYPES[_KINDS[name]]
+            if array.dtype != dtype or not array.flags.c_contiguous:
+                raise ValueError(f"context field {name!r}: needs a C-contiguous {dtype} array, "
+                                 f"got {array.dtype} with strides {array.strides}")
+            self._arrays[name] = array
+            self._record[name] = array.ctypes.data
+
+    def array(self, name: str) -> np.ndarray:
+        """The array an address field points to."""
+        return self._arrays[name]
