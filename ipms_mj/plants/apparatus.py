@@ -196,7 +196,8 @@ class ApparatusPlant:
                 contact_eps_n=CONTACT_EPS_N)
         inputs = {"scale": noise.scale, "gains": law.gains, "offset": law.task.offset,
                   "matrix": team.matrix, "bias": team.bias, "tare": tare,
-                  "prior": team.prior.transpose(1, 0, 2), "post": np.zeros((ntrial, 2, n)),
+                  "prior": np.zeros((ntrial, 2, n)),  # zhat(0) = 0, as `TeamController.prior`
+                  "post": np.zeros((ntrial, 2, n)),
                   "command": np.zeros((ntrial, 2, n)), "noise": np.zeros((ntrial, 3, n)),
                   "sensors": sensors, "pad_adr": ids.pad_force_adr, "act_id": ids.actuator_id,
                   "next_k": np.zeros(ntrial, dtype=np.int64),
