@@ -197,8 +197,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
                           threads=threads)
 
     closed = closed_loop()
-    commands = np.ascontiguousarray(closed.actuator_force.transpose(1, 0, 2))
-    commands += short.apparatus.preload_n
+    commands = closed.actuator_force + short.apparatus.preload_n  # (ntrial, nstep, 4) ctrl
 
     def replayed():
         batch = fresh_batch()

@@ -2,7 +2,7 @@
 
 One `Context` per batch holds what the compiled control callback reads and
 writes: sizes, parameters, and the addresses of the arrays it works on. It is
-a numpy structured scalar (`CONTEXT`), so Python sets its fields by name and
+a numpy structured scalar (`Struct`), so Python sets its fields by name and
 the compiled code reads the same bytes by name (``ctx.nstep``) through
 `record`. Per-trial arrays are trial-major (ntrial, ...), records
 (ntrial, nstep, ...), all C-contiguous.
@@ -15,8 +15,7 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
-_FIELDS = (
-    # kind: "i" int64 value, "f" float64 value, "a" address of a float64 array, "n" of an int64 one
+_FIELDS = (  # (name, kind, meaning): `Struct`
     ("nstep", "i", "control samples per trial"),
     ("ntrial", "i", "trials (simulations) of the batch"),
     ("nagent", "i", "fingers N"),
@@ -68,39 +67,65 @@ _FIELDS = (
     ("qpos", "a", "(ntrial, nstep, nq) out: joint positions"),
 )
 
-CONTEXT = np.dtype([(name, np.float64 if kind == "f" else np.int64) for name, kind, _ in _FIELDS])
-"""The context's C layout: every field 8 bytes, in the order of `_FIELDS`."""
-
-_KINDS = {name: kind for name, kind, _ in _FIELDS}
 _ARRAY_DTYPES = {"a": np.float64, "n": np.int64}
-_RECORD = numba.from_dtype(CONTEXT)
 
 
-@intrinsic
-def _context_ptr(typingctx, address):  # noqa: ARG001 (numba's signature)
-    """An integer address as a pointer to a `CONTEXT` record."""
-    def codegen(context, builder, signature, args):  # noqa: ARG001
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-    return types.CPointer(_RECORD)(types.int64), codegen
+class Struct:
+    """A C struct of 8-byte named fields, declared once as (name, kind, meaning) triples.
+
+    Kinds: "i" an int64 value, "f" a float64 value, "a" the address of a
+    float64 array, "n" that of an int64 array.
+
+    Attributes:
+      dtype: the struct's numpy structured dtype (its C layout).
+      read: a compiled function, inlined into its caller: the struct at an
+        integer address, whose fields compiled code reads and writes by name.
+    """
+
+    def __init__(self, fields: tuple[tuple[str, str, str], ...]):
+        """The struct of `fields`, in their order."""
+        self.kinds = {name: kind for name, kind, _ in fields}
+        self.dtype = np.dtype([(name, np.float64 if kind == "f" else np.int64)
+                               for name, kind, _ in fields])
+        self.read = _reader(self.dtype)
 
 
-@numba.njit(inline="always")
-def record(address):
-    """The `CONTEXT` at `address`, whose fields compiled code reads and writes by name."""
-    return numba.carray(_context_ptr(address), 1)[0]
+def _reader(dtype: np.dtype):  # noqa: ANN202 (a numba dispatcher)
+    """The compiled `Struct.read` of `dtype`."""
+    record_type = numba.from_dtype(dtype)
+
+    @intrinsic
+    def pointer(typingctx, address):  # noqa: ARG001 (numba's signature)
+        def codegen(context, builder, signature, args):  # noqa: ARG001
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+        return types.CPointer(record_type)(types.int64), codegen
+
+    @numba.njit(inline="always")
+    def read(address):
+        return numba.carray(pointer(address), 1)[0]
+
+    return read
+
+
+CALLBACK = Struct(_FIELDS)
+"""The apparatus callback's context."""
+
+record = CALLBACK.read
+"""The callback's context at an address (compiled)."""
 
 
 class Context:
-    """A batch's context, and the arrays its address fields point to (kept alive)."""
+    """A struct's instance, and the arrays its address fields point to (kept alive)."""
 
-    def __init__(self):
+    def __init__(self, struct: Struct = CALLBACK):
         """All fields zero."""
-        self._record = np.zeros(1, dtype=CONTEXT)
+        self._kinds = struct.kinds
+        self._record = np.zeros(1, dtype=struct.dtype)
         self._arrays: dict[str, np.ndarray] = {}
 
     @property
     def address(self) -> int:
-        """Address of the context, for the simulations' userdata."""
+        """Address of the struct, for the simulations' userdata."""
         return self._record.ctypes.data
 
     def __getitem__(self, name: str) -> int | float:
@@ -110,16 +135,16 @@ class Context:
     def set(self, **values: float) -> None:
         """Value fields, by name."""
         for name, value in values.items():
-            if _KINDS[name] not in "if":
+            if self._kinds[name] not in "if":
                 raise ValueError(f"context field {name!r} holds an array: use point()")
             self._record[name] = value
 
     def point(self, **arrays: np.ndarray) -> None:
         """Address fields, by name: each array C-contiguous of the field's dtype, kept alive."""
         for name, array in arrays.items():
-            if _KINDS[name] not in _ARRAY_DTYPES:
+            if self._kinds[name] not in _ARRAY_DTYPES:
                 raise ValueError(f"context field {name!r} holds a value: use set()")
-            dtype = _ARRAY_DTYPES[_KINDS[name]]
+            dtype = _ARRAY_DTYPES[self._kinds[name]]
             if array.dtype != dtype or not array.flags.c_contiguous:
                 raise ValueError(f"context field {name!r}: needs a C-contiguous {dtype} array, "
                                  f"got {array.dtype} with strides {array.strides}")

@@ -16,10 +16,20 @@ import numpy as np
 
 from ipms_mj._native import callback, mjlib
 from ipms_mj._native.callback import own_trial, substep
-from ipms_mj._native.pointers import f64_field, f64_ptr, i64_ptr
+from ipms_mj._native.context import Context, Struct
+from ipms_mj._native.pointers import f64_field, f64_ptr
 
-_TABLE, _NSTEP, _NTRIAL, _NSUB, _NU, _TIMESTEP, _NSLOTS = range(7)
-"""The replay's slots (int64): table address, its sizes, substeps, nu, timestep's address."""
+_REPLAY = Struct((
+    ("controls", "a", "(ntrial, nstep, nu) the table"),
+    ("ntrial", "i", "trials"),
+    ("nstep", "i", "control samples per trial"),
+    ("nu", "i", "model.nu"),
+    ("nsub", "i", "physics steps per control period"),
+    ("timestep_s", "f", "physics timestep, s"),
+))
+"""The replay callback's context."""
+
+_read = _REPLAY.read
 
 
 def step_blocks(batch: mujoco.batch.Batch, nstep: int, nsub: int, block_steps: int) -> None:
@@ -36,19 +46,19 @@ def step_blocks(batch: mujoco.batch.Batch, nstep: int, nsub: int, block_steps: i
 
 
 def _replay_control(m, d):
-    """mjcb_control: row k + 1 of the table from control instant k on (`callback.claim`)."""
+    """mjcb_control: sample k + 1 of the trial's controls from instant k on (`callback.claim`)."""
     address, t = own_trial(m, d)
     if t < 0:
         return
-    slots = numba.carray(i64_ptr(address), _NSLOTS)
-    nstep, nu = slots[_NSTEP], slots[_NU]
-    table = numba.carray(f64_ptr(slots[_TABLE]), (nstep, slots[_NTRIAL], nu))
-    step = substep(d, numba.carray(f64_ptr(slots[_TIMESTEP]), 1)[0])
-    k = step // slots[_NSUB]
-    if step % slots[_NSUB] == 0 and k + 1 < nstep:
+    ctx = _read(address)
+    nstep, nu = ctx.nstep, ctx.nu
+    table = numba.carray(f64_ptr(ctx.controls), (ctx.ntrial, nstep, nu))
+    step = substep(d, ctx.timestep_s)
+    k = step // ctx.nsub
+    if step % ctx.nsub == 0 and k + 1 < nstep:
         ctrl = numba.carray(f64_field(d, callback.CTRL_OFFSET), nu)
         for i in range(nu):
-            ctrl[i] = table[k + 1, t, i]
+            ctrl[i] = table[t, k + 1, i]
 
 
 @functools.cache
@@ -60,22 +70,23 @@ def _replay_function():
 def replay(batch: mujoco.batch.Batch, controls: np.ndarray, nsub: int, block_steps: int) -> None:
     """Step `batch` through a table of actuator controls, in the closed loop's call pattern.
 
-    Row 0 is applied from t = 0; row k + 1 from control instant k on. MuJoCo's
+    Sample 0 is applied from t = 0; sample k + 1 from control instant k on. MuJoCo's
     profiling timers are off meanwhile, as in the closed loop.
 
     Args:
       batch: the simulations (their model's ``nuserdata`` >= `callback.USERDATA_SLOTS`),
         in their start state.
-      controls: (nstep, ntrial, nu) ``ctrl`` of each trial at each control sample.
+      controls: (ntrial, nstep, nu) ``ctrl`` of each trial at each control sample.
       nsub: physics steps per control period.
       block_steps: control periods per `Batch.step` call.
     """
     controls = np.ascontiguousarray(controls, dtype=np.float64)
-    nstep, ntrial, nu = controls.shape
-    timestep = np.array([batch.get_model(0).opt.timestep])
-    slots = np.array([controls.ctypes.data, nstep, ntrial, nsub, nu, timestep.ctypes.data],
-                     dtype=np.int64)
-    callback.claim(batch, slots.ctypes.data)
-    batch.bind("ctrl")[:] = controls[0]
+    ntrial, nstep, nu = controls.shape
+    ctx = Context(_REPLAY)
+    ctx.set(ntrial=ntrial, nstep=nstep, nu=nu, nsub=nsub,
+            timestep_s=batch.get_model(0).opt.timestep)
+    ctx.point(controls=controls)
+    callback.claim(batch, ctx.address)
+    batch.bind("ctrl")[:] = controls[:, 0]
     with mjlib.installed(_replay_function()):
         step_blocks(batch, nstep, nsub, block_steps)
