@@ -38,3 +38,10 @@ def test_only_figures_imports_matplotlib():
 def test_only_the_cli_prints():
     users = _importing(r"^\s*print\(")
     assert users and all(u.startswith("ipms_mj/cli/") for u in users), users
+
+
+def test_only_the_plants_and_the_streams_reach_into_the_compiled_layer():
+    users = _importing(r"^\s*(import|from)\s+ipms_mj\._native")
+    outside = {u for u in users if not u.startswith(("ipms_mj/_native/", "ipms_mj/plants/"))}
+    assert outside == {"ipms_mj/streams.py"}, outside
+
