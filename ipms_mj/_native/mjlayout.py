@@ -1,6 +1,6 @@
 """Byte offsets of the mjData and mjModel fields that compiled code reads through raw pointers.
 
-The apparatus's control callback (`ipms_mj.plants.callback`) gets MuJoCo's
+The apparatus's control callback (`ipms_mj._native.callback`) gets MuJoCo's
 ``mjModel*`` and ``mjData*`` and reads a few fields at fixed offsets. The
 offsets follow the C layout of the installed MuJoCo's structs, which
 `mujoco.introspect` describes field by field; `ctypes` lays them out by the
