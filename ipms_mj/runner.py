@@ -115,24 +115,42 @@ def iter_chunks(
     into a buffer of the whole run), so memory is bounded by one chunk;
     trial k's numbers are those of `run`, whatever the chunking.
 
-    Yields:
-      Trials first_trial + i * chunk_size onwards, at most `chunk_size` of them.
+    Returns:
+      An iterator of the chunks' `Trials`, in order: trials first_trial +
+      i * chunk_size onwards, at most `chunk_size` of them each. The arguments
+      and the config are checked, and the plant built, before it is returned.
+
+    Raises:
+      ValueError: for a bad argument (names it and its range).
+      ConfigError: if the config cannot run on the plant.
     """
-    for ids, shares, chunk in _chunks(config, ntrial=ntrial, seed=seed, plant=plant,
-                                      first_trial=first_trial, chunk_size=chunk_size,
-                                      threads=threads, progress=progress):
-        yield _trials(config, ids, shares, chunk)
+    chunks = _chunks(config, ntrial=ntrial, seed=seed, plant=plant, first_trial=first_trial,
+                     chunk_size=chunk_size, threads=threads, progress=progress)
+    return (_trials(config, ids, shares, chunk) for ids, shares, chunk in chunks)
 
 
 def _chunks(config: Config, *, ntrial: int, seed: int, plant: Plant, first_trial: int,  # noqa: PLR0913
             chunk_size: int, threads: int,
             progress: Callable[[int], None] | None) -> Iterator[tuple[np.ndarray, np.ndarray,
                                                                        base.Chunk]]:
-    """(trial ids, shares (ntrial, N), chunk) of each chunk, failed samples set to NaN."""
+    """(trial ids, shares (ntrial, N), chunk) of each chunk, failed samples set to NaN.
+
+    The arguments are checked and the plant built now; the chunks are
+    simulated as they are drawn from the iterator.
+    """
     _check_args(ntrial=ntrial, seed=seed, chunk_size=chunk_size, threads=threads)
     simulator = PLANTS[plant].from_config(config, threads=threads)
-    for start in range(first_trial, first_trial + ntrial, chunk_size):
-        ids = np.arange(start, min(start + chunk_size, first_trial + ntrial))
+    return _simulated(config, simulator, seed=seed,
+                      trials=range(first_trial, first_trial + ntrial), chunk_size=chunk_size,
+                      progress=progress)
+
+
+def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, trials: range,
+               chunk_size: int, progress: Callable[[int], None] | None,
+               ) -> Iterator[tuple[np.ndarray, np.ndarray, base.Chunk]]:
+    """`_chunks`' generator: `trials` simulated `chunk_size` at a time."""
+    for start in range(trials.start, trials.stop, chunk_size):
+        ids = np.arange(start, min(start + chunk_size, trials.stop))
         shares, noise = trial_inputs(config, seed, ids.tolist())
         step_progress = None if progress is None else (lambda k, c=len(ids): progress(k * c))
         chunk = simulator.simulate(shares, noise, progress=step_progress)

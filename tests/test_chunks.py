@@ -7,6 +7,7 @@ import pytest
 from conftest import make_config
 
 from ipms_mj import runner
+from ipms_mj.config import ConfigError
 from ipms_mj.runner import Plant
 
 _CASES = {  # short trials; 9 of them make chunks of 1, 7 (7 + 2) and 256 (all)
@@ -46,3 +47,10 @@ def test_iter_chunks_yields_self_contained_chunks_that_join_into_run(plant):
     first, others = chunks[0].arrays(), [c.arrays() for c in chunks[1:]]
     for name, arr in first.items():  # no chunk's array is a view into another's memory
         assert not any(np.shares_memory(arr, other[name]) for other in others), name
+
+
+def test_iter_chunks_checks_its_arguments_and_the_config_before_it_returns():
+    with pytest.raises(ValueError, match="chunk_size: must be an integer >= 1, got 0"):
+        runner.iter_chunks(make_config(), ntrial=2, chunk_size=0)
+    with pytest.raises(ConfigError, match="apparatus.timestep_s: must divide"):
+        runner.iter_chunks(make_config("apparatus.timestep_s=0.0003"), plant=Plant.APPARATUS)
