@@ -1,1 +1,1 @@
-"""Plants: the ideal double integrators and the MuJoCo apparatus."""
+"""Plants: the ideal double integrators and the MuJoCo apparatus, each a `base.PlantProtocol`."""
