@@ -1,0 +1,171 @@
+"""`predict`: the summary.json numbers of an ideal batch, from the model's exact moments."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ipms_mj.analysis.errors import check_time
+from ipms_mj.analysis.pca import pca_from_covariance
+from ipms_mj.analysis.signals import window_slice
+from ipms_mj.analysis.ucm import subspaces, ucm_from_covariance
+from ipms_mj.config import Config, ConfigError
+from ipms_mj.laws import law_params, process_cov
+from ipms_mj.theory import sampling
+from ipms_mj.theory.filtering import filter_model
+from ipms_mj.theory.mode_moments import class_moments
+from ipms_mj.theory.modes import decompose
+from ipms_mj.theory.moments import expected_covariances, team_error, window_moments
+from ipms_mj.theory.share_moments import share_moments
+
+EXACT = {
+    "exact": ["rmse.mean_square", "ucm.*.v_ucm", "ucm.*.v_ort", "ucm.*.v_tot",
+              "estimates.c_m", "covariances.*", "pca.variances_n2 of the expected covariance"],
+    "plug_in": ["ucm.*.dv", "ucm.*.dvz", "pca.explained_variance_pct", "pca.angle_deg",
+                "pca.trial_means.*", "rmse.root_mean_square"],
+    "second_order_delta": ["rmse.mean", "rmse.se"],
+    "sampling_sd": "delta method on a window grid, leading order in 1/K (docs/theory.md)",
+}
+"""Which numbers are exact expectations and which approximations (docs/theory.md)."""
+
+
+def predict(config: Config, *, ntrial: int) -> dict:
+    """The expected summary.json numbers of an ideal batch of `ntrial` trials.
+
+    Args:
+      config: the configuration (its ``analysis`` section chooses the
+        windows, the filter and the team output, as for ``batch``).
+      ntrial: K, the number of trials, >= 2 (the pooled estimator's dof and
+        every sampling SD depend on it).
+
+    Returns:
+      A JSON-ready dict: ``n_trials``, ``rmse``, ``pca``, ``ucm``,
+      ``estimates`` as in summary.json (plus ``ucm.trial_means`` and
+      ``pca.trial_means``), ``sampling_sd`` (the same tree: the SD of each
+      number across batches of K trials), ``covariances`` (the expected
+      covariances, N^2) and ``exactness``.
+
+    Raises:
+      ConfigError: for ntrial < 2 or windows outside the record.
+    """
+    if ntrial < 2:
+        raise ConfigError(f"--trials: must be an integer >= 2, got {ntrial}")
+    law = law_params(config)
+    settings = config.analysis
+    t = np.arange(law.nstep) * law.dt_s
+    fs_hz = check_time(t, law.nstep)
+    try:
+        window = window_slice(t, settings.steady_s, name="analysis.steady_s")
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+    flt = filter_model(fs_hz, settings.filter_hz) if settings.filter_hz else None
+    modes = decompose(law)
+    cm = class_moments(law, modes, q_d=process_cov(config),
+                       measurement_var=config.noise.measurement_var,
+                       noise=config.noise.enabled, window=window, fs_hz=fs_hz, flt=flt)
+    shares = share_moments(config)
+    wm = window_moments(cm, modes, shares, window)
+    expected = expected_covariances(wm, ntrial)
+    basis = modes.basis
+    agents = {key: basis @ c @ basis.T for key, c in expected.items()}
+    sub = subspaces(modes.nagent)
+    features = (None if shares.feature_cov is None
+                else sampling.mode_features(shares.feature_cov, basis))
+    omegas = _estimator_covariances(wm, cm, modes, features, ntrial)
+
+    out: dict = {"n_trials": ntrial}
+    sd: dict = {}
+    out["rmse"], sd["rmse"] = _rmse(wm, cm, modes, config, ntrial)
+    ucm, ucm_sd, pcs, pcs_sd = {}, {}, {}, {}
+    for key in ("across_trials", "pooled", "trial_means"):
+        ucm[key], ucm_sd[key] = _ucm(agents[key], omegas[key], sub)
+    for key in ("pooled", "trial_means"):
+        pcs[key], pcs_sd[key] = _pca(agents[key], omegas[key])
+    out["pca"] = {**pcs["pooled"], "trial_means": pcs["trial_means"]}
+    sd["pca"] = {**pcs_sd["pooled"], "trial_means": pcs_sd["trial_means"]}
+    out["ucm"], sd["ucm"] = ucm, ucm_sd
+    c_m = agents["within_trial"]
+    out["estimates"] = {"c_m": c_m.tolist()}
+    sd["estimates"] = {"c_m": np.sqrt(np.diag(omegas["within_trial"])).reshape(c_m.shape)
+                       .tolist()}
+    out["sampling_sd"] = sd
+    out["covariances"] = {key: c.tolist() for key, c in agents.items()}
+    out["exactness"] = EXACT
+    out["settings"] = {"steady_s": list(settings.steady_s), "filter_hz": settings.filter_hz,
+                       "team_output": settings.team_output.value, "nagent": modes.nagent,
+                       "laplacian_eigenvalues": modes.eigenvalues.tolist(),
+                       "shares": "fixed" if config.shares.fixed else "sampled"}
+    return out
+
+
+def _estimator_covariances(wm, cm, modes, features, ntrial) -> dict:  # noqa: PLR0917
+    """Cov(vec C_hat) (N^2, N^2) in agent coordinates of each estimator, for K trials."""
+    grid, width = cm.grid, len(wm.mean)
+    ng = len(grid)
+    within = width / (width - 1) / ng
+    h, mean = wm.response[grid], wm.mean[grid]
+    full_mean = wm.mean.mean(axis=0)
+    cls = modes.mode_class
+    noise = cm.grid_cov
+    trials = {
+        "across_trials": (sampling.GridTrial(1.0 / ng, False, np.zeros_like(h), h, noise, cls),
+                          ntrial - 1),
+        "pooled": (sampling.GridTrial(1.0 / ng, False, mean - full_mean, h, noise, cls), ntrial),
+        "within_trial": (sampling.GridTrial(within, True, mean, h, noise, cls), ntrial),
+        "trial_means": (sampling.GridTrial(1.0, False, np.zeros((1, modes.nagent)),
+                                           wm.response.mean(axis=0)[None],
+                                           cm.var_mean[:, None, None], cls), ntrial - 1),
+    }
+    return {key: sampling.to_agents(sampling.trial_covariance(trial, wm.share_cov, features),
+                                    modes.basis) / dof
+            for key, (trial, dof) in trials.items()}
+
+
+def _ucm_values(cov: np.ndarray, sub) -> np.ndarray:
+    res = ucm_from_covariance(cov, sub)
+    return np.array([res.v_ucm, res.v_ort, res.v_tot, res.dv, res.dvz])
+
+
+def _ucm(cov: np.ndarray, omega: np.ndarray, sub) -> tuple[dict, dict]:
+    names = ("v_ucm", "v_ort", "v_tot", "dv", "dvz")
+    values = _ucm_values(cov, sub)
+    sds = sampling.delta_sd(lambda c: _ucm_values(c, sub), cov, omega)
+    return ({k: _finite(v) for k, v in zip(names, values, strict=True)},
+            {k: _finite(v) for k, v in zip(names, sds, strict=True)})
+
+
+def _pca_values(cov: np.ndarray) -> np.ndarray:
+    res = pca_from_covariance(cov)
+    return np.concatenate([res.explained_variance_pct, res.angle_deg, res.variances])
+
+
+def _pca(cov: np.ndarray, omega: np.ndarray) -> tuple[dict, dict]:
+    n = len(cov)
+    values = _pca_values(cov)
+    sds = sampling.delta_sd(_pca_values, cov, omega)
+
+    def split(v):
+        return {"explained_variance_pct": v[:n].tolist(), "angle_deg": v[n:2 * n].tolist(),
+                "variances_n2": v[2 * n:].tolist()}
+
+    return split(values), split(sds)
+
+
+def _rmse(wm, cm, modes, config: Config, ntrial: int) -> tuple[dict, dict]:
+    """Expected RMSE numbers: the mean square exactly, the RMSE's mean and SE to 2nd order."""
+    n, team = modes.nagent, config.analysis.team_output.value
+    err_mean, err_var = team_error(wm, nagent=n, target_force_n=config.task.target_force_n,
+                                   team_output=team)
+    mean_square = float(np.mean(err_mean**2 + err_var))
+    scale2 = 1.0 / n if team == "average" else float(n)
+    var_ms = sampling.mean_square_moments(err_mean[cm.grid], scale2 * cm.grid_cov[0])
+    rms = np.sqrt(mean_square)
+    sd_trial = np.sqrt(var_ms / (4.0 * mean_square)) if mean_square > 0 else 0.0
+    expected = rms - var_ms / (8.0 * mean_square**1.5) if mean_square > 0 else 0.0
+    se = sd_trial / np.sqrt(ntrial)
+    return ({"mean": float(expected), "se": float(se), "mean_square": mean_square,
+             "root_mean_square": float(rms), "sd_per_trial": float(sd_trial)},
+            {"mean": float(se), "se": float(se / np.sqrt(2.0 * (ntrial - 1)))})
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
