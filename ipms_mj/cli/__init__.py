@@ -4,7 +4,9 @@ Commands: ``config show``; ``simulate`` (one trial, on the apparatus by
 default, with its summary and a Rerun recording); ``batch`` (many trials and
 their ``summary.json``; a recording with ``--rrd``); ``analyze`` (the analyses
 of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
-(the ideal plant against the apparatus, docs/compare.md).
+(the ideal plant against the apparatus, docs/compare.md); ``predict`` (the
+expected summary numbers of an ideal batch and their sampling SDs, from the
+model's exact moments, docs/theory.md).
 
 Exit status: 0 success; 2 bad input, reported in one line before any long
 work (nothing was simulated or analysed); 3 the run finished but some trials
@@ -24,6 +26,7 @@ from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
 from ipms_mj.cli import analyze, runs, study
+from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -58,12 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     runs.batch_parser(sub)
     analyze.add_parser(sub)
     study.add_parsers(sub)
+    predict_cmd.add_parser(sub)
     return parser
 
 
 _COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
-             "reproduce": study.run_reproduce}
+             "reproduce": study.run_reproduce, "predict": predict_cmd.predict}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
