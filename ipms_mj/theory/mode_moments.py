@@ -43,6 +43,21 @@ class ClassMoments:
     grid_cov: np.ndarray
 
 
+def class_responses(law: LawParams, modes: Modes) -> np.ndarray:
+    """(nclass, nstep) unfiltered mean force of each class (see `ClassMoments.mean`), N."""
+    inputs = class_inputs(modes, law)
+    return np.stack([kernels.mean_response(law.gains, law.dt_s, modes.rows[c], inputs[c])
+                     for c in range(modes.nclass)])
+
+
+def mean_force(law: LawParams, modes: Modes, shares: np.ndarray) -> np.ndarray:
+    """(nstep, N) each agent's noise-free force for the shares (N,), N (unfiltered)."""
+    raw = class_responses(law, modes)
+    coords = raw[modes.mode_class].T * (modes.basis.T @ shares)  # (nstep, N) mode coordinates
+    coords[:, 0] = raw[0]
+    return coords @ modes.basis.T
+
+
 def class_moments(law: LawParams, modes: Modes, *, q_d: np.ndarray, measurement_var: float,
                   noise: bool, window: slice, fs_hz: float,
                   flt: FilterModel | None) -> ClassMoments:
@@ -62,9 +77,7 @@ def class_moments(law: LawParams, modes: Modes, *, q_d: np.ndarray, measurement_
       The moments.
     """
     nstep, width = law.nstep, window.stop - window.start
-    inputs = class_inputs(modes, law)
-    raw = np.stack([kernels.mean_response(law.gains, law.dt_s, modes.rows[c], inputs[c])
-                    for c in range(modes.nclass)])
+    raw = class_responses(law, modes)
     mean = raw if flt is None else lowpass(raw.T[None], fs_hz, cutoff_hz=flt.cutoff_hz,
                                            order=flt.order)[0].T
     stride = max(1, -(-width // GRID_POINTS))

@@ -120,6 +120,11 @@ def _estimator_covariances(wm, cm, modes, features, ntrial) -> dict:  # noqa: PL
             for key, (trial, dof) in trials.items()}
 
 
+def _no_variance(cov: np.ndarray) -> bool:
+    """Whether an expected covariance is zero (noise-free runs: its statistics are undefined)."""
+    return not np.trace(cov) > 0
+
+
 def _ucm_values(cov: np.ndarray, sub) -> np.ndarray:
     res = ucm_from_covariance(cov, sub)
     return np.array([res.v_ucm, res.v_ort, res.v_tot, res.dv, res.dvz])
@@ -127,6 +132,8 @@ def _ucm_values(cov: np.ndarray, sub) -> np.ndarray:
 
 def _ucm(cov: np.ndarray, omega: np.ndarray, sub) -> tuple[dict, dict]:
     names = ("v_ucm", "v_ort", "v_tot", "dv", "dvz")
+    if _no_variance(cov):
+        return dict.fromkeys(names), dict.fromkeys(names)
     values = _ucm_values(cov, sub)
     sds = sampling.delta_sd(lambda c: _ucm_values(c, sub), cov, omega)
     return ({k: _finite(v) for k, v in zip(names, values, strict=True)},
@@ -140,6 +147,9 @@ def _pca_values(cov: np.ndarray) -> np.ndarray:
 
 def _pca(cov: np.ndarray, omega: np.ndarray) -> tuple[dict, dict]:
     n = len(cov)
+    if _no_variance(cov):
+        empty = {"explained_variance_pct": None, "angle_deg": None, "variances_n2": None}
+        return empty, dict(empty)
     values = _pca_values(cov)
     sds = sampling.delta_sd(_pca_values, cov, omega)
 
