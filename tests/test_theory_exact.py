@@ -100,8 +100,8 @@ def test_noise_free_prediction_equals_the_analysis_of_a_deterministic_run():
     pred = predict(cfg, ntrial=ntrial)
     pooled = covariance(steady, Deviations.POOLED)
     np.testing.assert_allclose(pred["covariances"]["pooled"], pooled, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(pred["estimates"]["c_m"], covariance(steady, Deviations.WITHIN_TRIAL),
-                               rtol=1e-9, atol=1e-12)
+    within = covariance(steady, Deviations.WITHIN_TRIAL)
+    np.testing.assert_allclose(pred["estimates"]["c_m"], within, rtol=1e-9, atol=1e-12)
     res = ucm_from_covariance(pooled, subspaces(cfg.nagent))
     assert pred["ucm"]["pooled"]["v_ucm"] == pytest.approx(res.v_ucm, rel=1e-9)
     assert pred["rmse"]["mean"] == pytest.approx(rmse_per_trial(steady, 5.0)[0], rel=1e-9)
@@ -128,7 +128,6 @@ def test_filtered_variance_near_the_record_end_is_close_to_the_exact_one():
     modes = decompose(law)
     n = law.nstep
     q_d, r_var = laws.process_cov(cfg), cfg.noise.measurement_var
-    a4, q4 = np.empty((4, 4)), np.empty((4, 4))
     flt = filter_model(1000.0, 15.0)
     win = slice(300, n)
     for c in range(modes.nclass):
