@@ -21,8 +21,8 @@ EXACT = {
     "exact": ["rmse.mean_square", "ucm.*.v_ucm", "ucm.*.v_ort", "ucm.*.v_tot",
               "estimates.c_m", "covariances.*", "pca.variances_n2 of the expected covariance"],
     "plug_in": ["ucm.*.dv", "ucm.*.dvz", "pca.explained_variance_pct", "pca.angle_deg",
-                "pca.trial_means.*", "rmse.root_mean_square"],
-    "second_order_delta": ["rmse.mean", "rmse.se"],
+                "pca.trial_means.*", "rmse.root_mean_square", "rmse.se"],
+    "quadrature_on_grid": ["rmse.mean", "rmse.sd_per_trial"],
     "sampling_sd": "delta method on a window grid, leading order in 1/K (docs/theory.md)",
 }
 """Which numbers are exact expectations and which approximations (docs/theory.md)."""
@@ -161,16 +161,15 @@ def _pca(cov: np.ndarray, omega: np.ndarray) -> tuple[dict, dict]:
 
 
 def _rmse(wm, cm, modes, config: Config, ntrial: int) -> tuple[dict, dict]:
-    """Expected RMSE numbers: the mean square exactly, the RMSE's mean and SE to 2nd order."""
+    """Expected RMSE numbers: the mean square exactly, the RMSE's mean and SE on the grid."""
     n, team = modes.nagent, config.analysis.team_output.value
     err_mean, err_var = team_error(wm, nagent=n, target_force_n=config.task.target_force_n,
                                    team_output=team)
     mean_square = float(np.mean(err_mean**2 + err_var))
     scale2 = 1.0 / n if team == "average" else float(n)
-    var_ms = sampling.mean_square_moments(err_mean[cm.grid], scale2 * cm.grid_cov[0])
+    expected, sd_trial = sampling.root_mean_square_moments(err_mean[cm.grid],
+                                                           scale2 * cm.grid_cov[0])
     rms = np.sqrt(mean_square)
-    sd_trial = np.sqrt(var_ms / (4.0 * mean_square)) if mean_square > 0 else 0.0
-    expected = rms - var_ms / (8.0 * mean_square**1.5) if mean_square > 0 else 0.0
     se = sd_trial / np.sqrt(ntrial)
     return ({"mean": float(expected), "se": float(se), "mean_square": mean_square,
              "root_mean_square": float(rms), "sd_per_trial": float(sd_trial)},

@@ -131,8 +131,31 @@ def _sym(c: np.ndarray) -> np.ndarray:
     return 0.5 * (c + c.T)
 
 
-def mean_square_moments(error_mean: np.ndarray, noise_cov: np.ndarray) -> float:
-    """Var of one trial's mean square (1/ng) sum_i z_i^2, z ~ N(error_mean, noise_cov), N^4."""
+def root_mean_square_moments(error_mean: np.ndarray, noise_cov: np.ndarray) -> tuple[float, float]:
+    """E and SD of one trial's RMSE sqrt(Q), Q = (1/ng) sum_i z_i^2, z ~ N(error_mean, noise_cov).
+
+    Q is a Gaussian quadratic form: in the eigenbasis of noise_cov,
+    Q = sum_i lambda_i (w_i + b_i)^2 with w standard normal, whose Laplace
+    transform is closed-form, so E[sqrt(Q)] = (1 / (2 sqrt(pi))) int_0^inf
+    (1 - E[exp(-t Q)]) t^-3/2 dt is one integral (trapezoid in log t, 4000 nodes).
+
+    Args:
+      error_mean: (ng,) E[z], N.
+      noise_cov: (ng, ng) Cov(z), N^2.
+
+    Returns:
+      (E[sqrt(Q)], SD(sqrt(Q))), N.
+    """
     ng = len(error_mean)
-    m = noise_cov / ng
-    return float(2.0 * np.sum(m * m.T) + 4.0 * error_mean @ m @ error_mean / ng)
+    eigval, eigvec = np.linalg.eigh(noise_cov)
+    lam = np.maximum(eigval, 0.0) / ng
+    shift = (eigvec.T @ error_mean) ** 2 / ng  # lambda_i b_i^2
+    mean_q = float(lam.sum() + shift.sum())
+    if not mean_q > 0:
+        return 0.0, 0.0
+    x = np.linspace(-40.0, 40.0, 4000) - np.log(mean_q)  # t = e^x around 1 / E[Q]
+    t = np.exp(x)[:, None]
+    log_mgf = np.sum(-0.5 * np.log1p(2.0 * t * lam) - t * shift / (1.0 + 2.0 * t * lam), axis=1)
+    integrand = -np.expm1(log_mgf) * np.exp(-0.5 * x)
+    root = float(np.trapezoid(integrand, x) / (2.0 * np.sqrt(np.pi)))
+    return root, float(np.sqrt(max(mean_q - root * root, 0.0)))
