@@ -52,6 +52,11 @@ the allocator reuses it afterwards). JSON keys are stable:
 - reproduce_ideal_s, reproduce_apparatus_s: ``ipms-mj reproduce`` at the
   full size (182 trials x 23 s, paper preset), each plant's simulation and
   analyses, s (one run: it is the longest figure).
+- predict_s: `ipms_mj.theory.predict` of that batch's config (K = 182), s,
+  with the law's cached gain recursion already run (it is shared with the
+  simulation, and counted in ideal_batch_s); predict_cold_s: the same with
+  every cache cleared (the gain recursion and the share sampler's sample).
+- predict_over_ideal_batch: predict_s / ideal_batch_s (target <= 0.05).
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
 
@@ -77,13 +82,14 @@ import mujoco.batch
 import numba
 import numpy as np
 
-from ipms_mj import analysis, cli, laws, runner
+from ipms_mj import analysis, cli, laws, runner, theory
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj.plants import apparatus
 from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
+from ipms_mj.theory import share_moments
 
 
 def _best(fn, repeat: int) -> float:
@@ -145,6 +151,17 @@ def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str
                            trial_ids=trials.trial_index, agent_names=trials.agent_names)
 
     return {"analysis_s": _best(summarize, repeat)}
+
+
+def bench_predict(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
+    """Time of `theory.predict` for the batch's config: warm caches, and all caches cleared."""
+    def cold():
+        laws.law_params.cache_clear()
+        share_moments._sampled.cache_clear()  # noqa: SLF001 (the bench measures the cache)
+        theory.predict(cfg, ntrial=ntrial)
+
+    return {"predict_s": _best(lambda: theory.predict(cfg, ntrial=ntrial), repeat),
+            "predict_cold_s": _best(cold, repeat)}
 
 
 def _cli(argv: list[str]) -> None:
@@ -297,6 +314,8 @@ def main() -> None:
                         help="20 trials x 5 s instead of 182 x 23 s (a smoke run)")
     parser.add_argument("--repeat", type=int, default=2, help="timed runs per figure")
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    parser.add_argument("--only-predict", action="store_true",
+                        help="measure only ideal_batch_s and the predict figures")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
     args = parser.parse_args()
@@ -309,14 +328,11 @@ def main() -> None:
                                   "control_rate_hz": 1000.0, "machine": platform.machine()}
     ideal = bench_ideal(cfg, ntrial, args.repeat)
     results["ideal_batch_s"] = ideal.pop("ideal_batch_s")
-    results.update(bench_analysis(cfg, ntrial, args.repeat))
-    results["analysis_over_ideal_batch"] = results["analysis_s"] / results["ideal_batch_s"]
     results.update(ideal)
-    results.update(bench_rrd(assignments, ntrial, args.repeat))
-    results.update(bench_apparatus(cfg, ntrial, args.repeat, args.threads))
-    one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
-    results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
-    results.update(bench_study(cfg, ntrial, args.threads))
+    results.update(bench_predict(cfg, ntrial, args.repeat))
+    results["predict_over_ideal_batch"] = results["predict_s"] / results["ideal_batch_s"]
+    if not args.only_predict:
+        _rest(results, cfg, assignments, ntrial, args)
     for key, value in results.items():
         print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
     if args.json:
@@ -324,6 +340,17 @@ def main() -> None:
             json.dump(results, handle, indent=2)
             handle.write("\n")
 
+
+def _rest(results: dict, cfg: config_mod.Config, assignments: list[str], ntrial: int,
+          args: argparse.Namespace) -> None:
+    """Every figure after the ideal batch's and predict's."""
+    results.update(bench_analysis(cfg, ntrial, args.repeat))
+    results["analysis_over_ideal_batch"] = results["analysis_s"] / results["ideal_batch_s"]
+    results.update(bench_rrd(assignments, ntrial, args.repeat))
+    results.update(bench_apparatus(cfg, ntrial, args.repeat, args.threads))
+    one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
+    results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
+    results.update(bench_study(cfg, ntrial, args.threads))
 
 if __name__ == "__main__":
     main()

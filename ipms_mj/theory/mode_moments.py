@@ -16,8 +16,9 @@ import numpy as np
 from controllers.law import LawParams
 from ipms_mj.analysis.signals import lowpass
 from ipms_mj.theory import kernels
-from ipms_mj.theory.filtering import FilterModel, memory_steps, window_weights
+from ipms_mj.theory.filtering import memory_steps
 from ipms_mj.theory.modes import Modes, class_inputs
+from ipms_mj.theory.setup import LoopSetup
 
 GRID_POINTS = 400
 """At most this many grid samples of the window for the sampling SDs."""
@@ -58,27 +59,21 @@ def mean_force(law: LawParams, modes: Modes, shares: np.ndarray) -> np.ndarray:
     return coords @ modes.basis.T
 
 
-def class_moments(law: LawParams, modes: Modes, *, q_d: np.ndarray, measurement_var: float,
-                  noise: bool, window: slice, fs_hz: float,
-                  flt: FilterModel | None) -> ClassMoments:
+def class_moments(setup: LoopSetup, *, measurement_var: float, noise: bool) -> ClassMoments:
     """Compute every class's moments.
 
     Args:
-      law: the law (gains, offsets, dt).
-      modes: its modes.
-      q_d: (2, 2) per-step process-noise covariance.
+      setup: the loop (law, modes, Q_d) and the analysis's window and filter.
       measurement_var: R, N^2.
       noise: whether the noise is drawn (else every variance is zero).
-      window: the steady window's samples.
-      fs_hz: sampling rate, Hz (as the analysis computes it).
-      flt: the analysis filter, or None for none.
 
     Returns:
       The moments.
     """
-    nstep, width = law.nstep, window.stop - window.start
+    law, modes, window, flt = setup.law, setup.modes, setup.window, setup.flt
+    width = window.stop - window.start
     raw = class_responses(law, modes)
-    mean = raw if flt is None else lowpass(raw.T[None], fs_hz, cutoff_hz=flt.cutoff_hz,
+    mean = raw if flt is None else lowpass(raw.T[None], setup.fs_hz, cutoff_hz=flt.cutoff_hz,
                                            order=flt.order)[0].T
     stride = max(1, -(-width // GRID_POINTS))
     grid = np.arange(0, width, stride)
@@ -86,19 +81,18 @@ def class_moments(law: LawParams, modes: Modes, *, q_d: np.ndarray, measurement_
         zeros = np.zeros((modes.nclass, width))
         return ClassMoments(mean, zeros, np.zeros(modes.nclass),
                             grid, np.zeros((modes.nclass, len(grid), len(grid))))
-    weights = window_weights(nstep, window, None if flt is None else flt.sos)
     af, bf, cf, d = ((np.zeros((1, 1)), np.zeros(1), np.zeros(1), 1.0) if flt is None
                      else (flt.af, flt.bf, flt.cf, flt.d))
     margin = 0 if flt is None else 2 * memory_steps(flt)
     first_aug = max(0, window.start - margin)
+    weights = setup.weights.copy()
     weights[:first_aug] = 0.0  # below 1e-17 there: the filter's memory
-    q_d = np.ascontiguousarray(q_d, dtype=float)
     var = np.empty((modes.nclass, width))
     var_mean = np.empty(modes.nclass)
     grid_cov = np.empty((modes.nclass, len(grid), len(grid)))
     for c in range(modes.nclass):
         stored, var_sum, cov_g, step_g = kernels.forward_covariance(
-            law.gains, law.dt_s, modes.rows[c], q_d, measurement_var, af, bf, weights,
+            law.gains, law.dt_s, modes.rows[c], setup.q_d, measurement_var, af, bf, weights,
             first_aug, window.start, grid + window.start)
         full = kernels.backward_filtered_variance(stored, law.gains, window.start, law.dt_s,
                                                   modes.rows[c], af, bf, cf, d)

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ipms_mj.analysis.errors import check_time
 from ipms_mj.analysis.pca import pca_from_covariance
-from ipms_mj.analysis.signals import window_slice
-from ipms_mj.analysis.ucm import subspaces, ucm_from_covariance
+from ipms_mj.analysis.ucm import fisher_z, subspaces, synergy_index, ucm_from_covariance
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.laws import law_params, process_cov
 from ipms_mj.theory import sampling
-from ipms_mj.theory.filtering import filter_model
 from ipms_mj.theory.mode_moments import class_moments
-from ipms_mj.theory.modes import decompose
 from ipms_mj.theory.moments import expected_covariances, team_error, window_moments
+from ipms_mj.theory.setup import loop_setup
 from ipms_mj.theory.share_moments import share_moments
 
 EXACT = {
@@ -49,19 +45,11 @@ def predict(config: Config, *, ntrial: int) -> dict:
     """
     if ntrial < 2:
         raise ConfigError(f"--trials: must be an integer >= 2, got {ntrial}")
-    law = law_params(config)
     settings = config.analysis
-    t = np.arange(law.nstep) * law.dt_s
-    fs_hz = check_time(t, law.nstep)
-    try:
-        window = window_slice(t, settings.steady_s, name="analysis.steady_s")
-    except ValueError as err:
-        raise ConfigError(str(err)) from None
-    flt = filter_model(fs_hz, settings.filter_hz) if settings.filter_hz else None
-    modes = decompose(law)
-    cm = class_moments(law, modes, q_d=process_cov(config),
-                       measurement_var=config.noise.measurement_var,
-                       noise=config.noise.enabled, window=window, fs_hz=fs_hz, flt=flt)
+    setup = loop_setup(config)
+    modes, window = setup.modes, setup.window
+    cm = class_moments(setup, measurement_var=config.noise.measurement_var,
+                       noise=config.noise.enabled)
     shares = share_moments(config)
     wm = window_moments(cm, modes, shares, window)
     expected = expected_covariances(wm, ntrial)
@@ -125,37 +113,43 @@ def _no_variance(cov: np.ndarray) -> bool:
     return not np.trace(cov) > 0
 
 
-def _ucm_values(cov: np.ndarray, sub) -> np.ndarray:
-    res = ucm_from_covariance(cov, sub)
-    return np.array([res.v_ucm, res.v_ort, res.v_tot, res.dv, res.dvz])
-
-
 def _ucm(cov: np.ndarray, omega: np.ndarray, sub) -> tuple[dict, dict]:
+    """UCM numbers of an expected covariance and their delta-method SDs.
+
+    V_UCM and V_ORT are linear in C (gradients vec(B B^T)); dV and dVz are
+    functions of the two, differentiated numerically.
+    """
     names = ("v_ucm", "v_ort", "v_tot", "dv", "dvz")
     if _no_variance(cov):
         return dict.fromkeys(names), dict.fromkeys(names)
-    values = _ucm_values(cov, sub)
-    sds = sampling.delta_sd(lambda c: _ucm_values(c, sub), cov, omega)
+    res = ucm_from_covariance(cov, sub)
+    values = [res.v_ucm, res.v_ort, res.v_tot, res.dv, res.dvz]
+    grads = np.array([(sub.ucm @ sub.ucm.T).ravel(), (sub.ort @ sub.ort.T).ravel()])
+    pair_cov = grads @ omega @ grads.T  # Cov(V_UCM, V_ORT)
+
+    def ratios(v: np.ndarray) -> np.ndarray:
+        dv = float(synergy_index(np.float64(v[0]), np.float64(v[1]), sub))
+        return np.array([v[0], v[1], v[0] + v[1], dv, fisher_z(dv, sub)])
+
+    sds = sampling.delta_sd_vector(ratios, np.array(values[:2]), pair_cov)
     return ({k: _finite(v) for k, v in zip(names, values, strict=True)},
             {k: _finite(v) for k, v in zip(names, sds, strict=True)})
 
 
-def _pca_values(cov: np.ndarray) -> np.ndarray:
-    res = pca_from_covariance(cov)
-    return np.concatenate([res.explained_variance_pct, res.angle_deg, res.variances])
-
-
 def _pca(cov: np.ndarray, omega: np.ndarray) -> tuple[dict, dict]:
+    """PCA of an expected covariance and the delta-method SDs (None where undefined)."""
     n = len(cov)
     if _no_variance(cov):
         empty = {"explained_variance_pct": None, "angle_deg": None, "variances_n2": None}
         return empty, dict(empty)
-    values = _pca_values(cov)
-    sds = sampling.delta_sd(_pca_values, cov, omega)
+    res = pca_from_covariance(cov)
+    values = np.concatenate([res.explained_variance_pct, res.angle_deg, res.variances])
+    sds = sampling.pca_sd(res.variances, res.components, omega)
 
     def split(v):
-        return {"explained_variance_pct": v[:n].tolist(), "angle_deg": v[n:2 * n].tolist(),
-                "variances_n2": v[2 * n:].tolist()}
+        v = [_finite(x) for x in v]
+        return {"explained_variance_pct": v[:n], "angle_deg": v[n:2 * n],
+                "variances_n2": v[2 * n:]}
 
     return split(values), split(sds)
 
@@ -167,7 +161,7 @@ def _rmse(wm, cm, modes, config: Config, ntrial: int) -> tuple[dict, dict]:
                                    team_output=team)
     mean_square = float(np.mean(err_mean**2 + err_var))
     scale2 = 1.0 / n if team == "average" else float(n)
-    expected, sd_trial = sampling.root_mean_square_moments(err_mean[cm.grid],
+    expected, sd_trial = sampling.root_mean_square_moments(mean_square, err_mean[cm.grid],
                                                            scale2 * cm.grid_cov[0])
     rms = np.sqrt(mean_square)
     se = sd_trial / np.sqrt(ntrial)

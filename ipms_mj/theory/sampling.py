@@ -24,6 +24,7 @@ import dataclasses
 from collections.abc import Callable
 
 import numpy as np
+from scipy import special
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,43 +104,76 @@ def to_agents(omega: np.ndarray, basis: np.ndarray) -> np.ndarray:
     return kron @ omega @ kron.T
 
 
-def delta_sd(fn: Callable[[np.ndarray], np.ndarray], cov: np.ndarray,
-             omega: np.ndarray) -> np.ndarray:
-    """SD of fn(C_hat) by the delta method: sqrt(J Cov(vec C_hat) J^T) on the diagonal.
+def pca_sd(variances: np.ndarray, components: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Delta-method SDs of [explained %, angle to span{1} (deg), eigenvalues] of C_hat.
+
+    First-order perturbation of a symmetric C: d lambda_i = v_i^T dC v_i and
+    dv_i = sum_{j != i} v_j (v_j^T dC v_i) / (lambda_i - lambda_j); so the SDs
+    are undefined (inf) for repeated eigenvalues, and for angles of 0 or 90 deg
+    (where the angle folds).
 
     Args:
-      fn: (N, N) covariance -> (m,) statistics (evaluated on symmetrised input).
-      cov: (N, N) the expected covariance, N^2.
+      variances: (N,) eigenvalues, descending, N^2.
+      components: (N, N) unit eigenvectors (columns).
       omega: (N^2, N^2) Cov(vec C_hat), N^4.
 
     Returns:
-      (m,) the SDs (central differences, step 1e-6 of the mean variance).
+      (3N,) SDs (inf where undefined).
     """
-    n = len(cov)
-    step = 1e-6 * np.trace(cov) / n
+    n = len(variances)
+    v = components
+    # dC = E_ab: v_j^T E_ab v_i = v_j[a] v_i[b]  (omega carries the symmetry)
+    outer = np.einsum("aj,bi->jiab", v, v).reshape(n, n, n * n)  # [j, i, ab]
+    dlam = np.einsum("iiz->iz", outer)  # (N, N^2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = variances[:, None] - variances[None, :]  # [i, j]
+        inv = np.where(np.eye(n, dtype=bool), 0.0, 1.0 / gap)
+    total = variances.sum()
+    dpct = 100.0 * (dlam / total - variances[:, None] * dlam.sum(axis=0) / total**2)
+    sums = v.sum(axis=0)  # 1 . v_i
+    cos = np.abs(sums) / np.sqrt(n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dsum = np.einsum("ij,j,jiz->iz", inv, sums, outer)  # 1 . dv_i
+        dcos = np.sign(sums)[:, None] * dsum / np.sqrt(n)
+        dangle = -np.degrees(dcos / np.sqrt(1.0 - cos**2)[:, None])
+    # at 0 or 90 deg the angle is not differentiable (|cos| folds): no delta-method SD
+    dangle[(cos < 1e-9) | (cos > 1.0 - 1e-12)] = np.inf
+    jac = np.vstack([dpct, dangle, dlam])
+    with np.errstate(invalid="ignore"):
+        var = np.einsum("mi,ij,mj->m", jac, omega, jac)
+    return np.where(np.isfinite(var), np.sqrt(np.maximum(var, 0.0)), np.inf)
+
+
+def delta_sd_vector(fn: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                    cov: np.ndarray) -> np.ndarray:
+    """SD of fn(x_hat) by the delta method, x (p,) with covariance cov (p, p)."""
     cols = []
-    for idx in range(n * n):
-        bump = np.zeros(n * n)
+    for idx in range(len(x)):
+        step = 1e-6 * max(abs(x[idx]), 1e-300)
+        bump = np.zeros(len(x))
         bump[idx] = step
-        bump = bump.reshape(n, n)
-        cols.append((fn(_sym(cov + bump)) - fn(_sym(cov - bump))) / (2 * step))
+        cols.append((fn(x + bump) - fn(x - bump)) / (2 * step))
     jac = np.array(cols).T
-    return np.sqrt(np.maximum(np.einsum("mi,ij,mj->m", jac, omega, jac), 0.0))
+    return np.sqrt(np.maximum(np.einsum("mi,ij,mj->m", jac, cov, jac), 0.0))
 
 
 def _sym(c: np.ndarray) -> np.ndarray:
     return 0.5 * (c + c.T)
 
 
-def root_mean_square_moments(error_mean: np.ndarray, noise_cov: np.ndarray) -> tuple[float, float]:
-    """E and SD of one trial's RMSE sqrt(Q), Q = (1/ng) sum_i z_i^2, z ~ N(error_mean, noise_cov).
+def root_mean_square_moments(mean_square: float, error_mean: np.ndarray,
+                             noise_cov: np.ndarray) -> tuple[float, float]:
+    """E and SD of one trial's RMSE sqrt(Q), Q its mean square of z ~ N(error_mean, noise_cov).
 
-    Q is a Gaussian quadratic form: in the eigenbasis of noise_cov,
-    Q = sum_i lambda_i (w_i + b_i)^2 with w standard normal, whose Laplace
-    transform is closed-form, so E[sqrt(Q)] = (1 / (2 sqrt(pi))) int_0^inf
-    (1 - E[exp(-t Q)]) t^-3/2 dt is one integral (trapezoid in log t, 4000 nodes).
+    Q is a Gaussian quadratic form with cumulants k1 = E[Q] (given exactly) and,
+    on the grid, k2 = 2 tr(M M) + 4 a^T M a / ng (M = noise_cov / ng); it is taken as the
+    gamma variable of the same two cumulants (Satterthwaite), for which
+    E[sqrt(Q)] = sqrt(theta) Gamma(k + 1/2) / Gamma(k), theta = k2 / k1,
+    k = k1^2 / k2. (The delta method, sqrt(E Q) and SD sqrt(Var Q / 4 E Q),
+    ignores the skew of Q: 13 % too large an SD at N = 3, 1 s windows.)
 
     Args:
+      mean_square: E[Q], N^2.
       error_mean: (ng,) E[z], N.
       noise_cov: (ng, ng) Cov(z), N^2.
 
@@ -147,15 +181,13 @@ def root_mean_square_moments(error_mean: np.ndarray, noise_cov: np.ndarray) -> t
       (E[sqrt(Q)], SD(sqrt(Q))), N.
     """
     ng = len(error_mean)
-    eigval, eigvec = np.linalg.eigh(noise_cov)
-    lam = np.maximum(eigval, 0.0) / ng
-    shift = (eigvec.T @ error_mean) ** 2 / ng  # lambda_i b_i^2
-    mean_q = float(lam.sum() + shift.sum())
-    if not mean_q > 0:
+    m = noise_cov / ng
+    k1 = mean_square
+    k2 = float(2.0 * np.sum(m * m.T) + 4.0 * error_mean @ m @ error_mean / ng)
+    if not k1 > 0:
         return 0.0, 0.0
-    x = np.linspace(-40.0, 40.0, 4000) - np.log(mean_q)  # t = e^x around 1 / E[Q]
-    t = np.exp(x)[:, None]
-    log_mgf = np.sum(-0.5 * np.log1p(2.0 * t * lam) - t * shift / (1.0 + 2.0 * t * lam), axis=1)
-    integrand = -np.expm1(log_mgf) * np.exp(-0.5 * x)
-    root = float(np.trapezoid(integrand, x) / (2.0 * np.sqrt(np.pi)))
-    return root, float(np.sqrt(max(mean_q - root * root, 0.0)))
+    if not k2 > 0:  # deterministic
+        return float(np.sqrt(k1)), 0.0
+    shape, scale = k1 * k1 / k2, k2 / k1
+    root = float(np.sqrt(scale) * np.exp(special.gammaln(shape + 0.5) - special.gammaln(shape)))
+    return root, float(np.sqrt(max(k1 - root * root, 0.0)))
