@@ -267,8 +267,9 @@ class EstimationConfig:
     Attributes:
       p0: initial covariance P(0) of [force, rate], N^2 and (N/s)^2 (source:
         not given). Default I_2: the trial starts at rest with zhat(0) = 0, and
-        one N^2 is a loose bound on the pre-trial offset; the gain forgets it
-        within a fraction of a second (see docs).
+        one N^2 is a loose bound on the pre-trial offset; the rate gain still
+        differs from its steady state by 51 % at 1 s and 5.6 % at 2 s
+        (docs/model.md).
     """
 
     SECTION: ClassVar[str] = "estimation"
