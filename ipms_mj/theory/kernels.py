@@ -57,24 +57,6 @@ def step_matrices(k0, k1, dt_s, g, q_d, r_var, a_out, q_out):  # noqa: PLR0917 (
 
 
 @numba.njit(cache=True, inline="always")
-def _sandwich(a, p, q, tmp, out, n):  # noqa: PLR0917 (compiled)
-    """out[:n, :n] = a p a^T + q (leading n x n blocks; tmp is scratch; out may be p)."""
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for m in range(n):
-                acc += a[i, m] * p[m, j]
-            tmp[i, j] = acc
-    for i in range(n):
-        for j in range(i + 1):
-            acc = q[i, j]
-            for m in range(n):
-                acc += tmp[i, m] * a[j, m]
-            out[i, j] = acc
-            out[j, i] = acc
-
-
-@numba.njit(cache=True, inline="always")
 def _matmul(a, b, out, n, m, r):  # noqa: PLR0917 (compiled)
     """out[:n, :r] = a[:n, :m] b[:m, :r]."""
     for i in range(n):
@@ -83,6 +65,19 @@ def _matmul(a, b, out, n, m, r):  # noqa: PLR0917 (compiled)
             for k in range(m):
                 acc += a[i, k] * b[k, j]
             out[i, j] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _sandwich(a, p, q, tmp, out, n):  # noqa: PLR0917 (compiled)
+    """out[:n, :n] = a p a^T + q (leading n x n blocks; tmp is scratch; out may be p)."""
+    _matmul(a, p, tmp, n, n, n)
+    for i in range(n):
+        for j in range(i + 1):
+            acc = q[i, j]
+            for m in range(n):
+                acc += tmp[i, m] * a[j, m]
+            out[i, j] = acc
+            out[j, i] = acc
 
 
 @numba.njit(cache=True)
