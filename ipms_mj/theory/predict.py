@@ -15,10 +15,9 @@ from ipms_mj.theory.share_moments import share_moments
 
 EXACT = {
     "exact": ["rmse.mean_square", "ucm.*.v_ucm", "ucm.*.v_ort", "ucm.*.v_tot",
-              "estimates.c_m", "covariances.*", "pca.variances_n2 of the expected covariance"],
-    "plug_in": ["ucm.*.dv", "ucm.*.dvz", "pca.explained_variance_pct", "pca.angle_deg",
-                "pca.trial_means.*", "rmse.root_mean_square", "rmse.se"],
-    "quadrature_on_grid": ["rmse.mean", "rmse.sd_per_trial"],
+              "estimates.c_m", "covariances.*"],
+    "plug_in": ["ucm.*.dv", "ucm.*.dvz", "pca.*", "rmse.root_mean_square", "rmse.se"],
+    "gamma_law": ["rmse.mean", "rmse.sd_per_trial"],
     "sampling_sd": "delta method on a window grid, leading order in 1/K (docs/theory.md)",
 }
 """Which numbers are exact expectations and which approximations (docs/theory.md)."""
