@@ -31,6 +31,7 @@ Z_MAX = 4.0
 SHORT = ["trial.duration_s=2.0", "analysis.steady_s=[1.0,2.0]", "analysis.transient_s=[0.5,1.0]"]
 CASES = {
     "complete4_sampled": [],
+    "complete4_sampled_unfiltered_sum": ["analysis.filter_hz=0", "analysis.team_output=sum"],
     "ring4_fixed": ["consensus.graph=ring", "shares.fixed=[0.4,0.3,0.2,0.1]"],
     "complete3_sampled": ['agents.names=["a","b","c"]',
                           "shares.covariance=[[0.010,0.002,-0.003],[0.002,0.012,-0.004],"
@@ -59,7 +60,8 @@ def case(request) -> Case:
         trial_index=np.arange(NTRIAL), failed=np.zeros(NTRIAL, dtype=bool), failures={},
         extra={})
     summary = summarize_trials(trials, cfg)
-    filtered = lowpass(force, cfg.trial.control_rate_hz, cutoff_hz=cfg.analysis.filter_hz)
+    filtered = (lowpass(force, cfg.trial.control_rate_hz, cutoff_hz=cfg.analysis.filter_hz)
+                if cfg.analysis.filter_hz else force)
     steady = filtered[:, window_slice(last.t, cfg.analysis.steady_s, name="steady")]
     return Case(cfg, summary, steady, predict(cfg, ntrial=NTRIAL))
 
