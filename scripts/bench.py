@@ -55,7 +55,8 @@ the allocator reuses it afterwards). JSON keys are stable:
 - predict_s: `ipms_mj.theory.predict` of that batch's config (K = 182), s,
   with the law's cached gain recursion already run (it is shared with the
   simulation, and counted in ideal_batch_s); predict_cold_s: the same with
-  every cache cleared (the gain recursion and the share sampler's sample).
+  every cache cleared (the gain recursion, the config's setup and the share
+  sampler's sample).
 - predict_over_ideal_batch: predict_s / ideal_batch_s (target <= 0.05).
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
@@ -89,7 +90,7 @@ from ipms_mj.plants import apparatus
 from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
-from ipms_mj.theory import share_moments
+from ipms_mj.theory import setup, share_moments
 
 
 def _best(fn, repeat: int) -> float:
@@ -157,6 +158,7 @@ def bench_predict(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str,
     """Time of `theory.predict` for the batch's config: warm caches, and all caches cleared."""
     def cold():
         laws.law_params.cache_clear()
+        setup.loop_setup.cache_clear()
         share_moments._sampled.cache_clear()  # noqa: SLF001 (the bench measures the cache)
         theory.predict(cfg, ntrial=ntrial)
 
