@@ -130,8 +130,6 @@ def forward_covariance(gains, dt_s, g, q_d, r_var, af, bf, weights, first_aug, f
     nf = af.shape[0]
     nz = 5 + nf
     p = np.zeros((nz, nz))
-    abar = np.zeros((nz, nz))
-    qbar = np.zeros((nz, nz))
     tmp = np.empty((nz, nz))
     a4 = np.empty((4, 4))
     q4 = np.empty((4, 4))
@@ -151,21 +149,53 @@ def forward_covariance(gains, dt_s, g, q_d, r_var, af, bf, weights, first_aug, f
                 grid_step[gi - 1] = trans
             trans[:, :] = np.eye(4)
             gi += 1
-        step_matrices(gains[k, 0], gains[k, 1], dt_s, g, q_d, r_var, a4, q4)
-        if gi < ng:
+        if k == 0 or gains[k, 0] != gains[k - 1, 0] or gains[k, 1] != gains[k - 1, 1]:
+            step_matrices(gains[k, 0], gains[k, 1], dt_s, g, q_d, r_var, a4, q4)
+        if 0 < gi < ng:
             _matmul(a4, trans, trans_new, 4, 4, 4)
             trans[:, :] = trans_new
         if k < first_aug:
             _sandwich(a4, p, q4, tmp, p, 4)
-            continue
-        abar[:4, :4] = a4
-        abar[4:4 + nf, 0] = bf
-        abar[4:4 + nf, 4:4 + nf] = af
-        abar[nz - 1, 0] = weights[k]
-        abar[nz - 1, nz - 1] = 1.0
-        qbar[:4, :4] = q4
-        _sandwich(abar, p, qbar, tmp, p, nz)
+        else:
+            _augmented_step(a4, q4, af, bf, weights[k], p, tmp)
     return stored, p[nz - 1, nz - 1], grid_cov, grid_step
+
+
+@numba.njit(cache=True, inline="always")
+def _augmented_step(a4, q4, af, bf, weight, p, tmp):  # noqa: PLR0917 (compiled)
+    """P <- Abar P Abar^T + Qbar for Z = [X, xi, acc], using Abar's zeros.
+
+    Abar = [[A, 0, 0], [bf e0^T, Af, 0], [w e0^T, 0, 1]], Qbar = blockdiag(Q, 0, 0).
+    """
+    nf = af.shape[0]
+    nz = 5 + nf
+    last = nz - 1
+    for j in range(nz):  # tmp = Abar P
+        for i in range(4):
+            tmp[i, j] = a4[i, 0] * p[0, j] + a4[i, 1] * p[1, j] + a4[i, 2] * p[2, j] \
+                + a4[i, 3] * p[3, j]
+        for i in range(nf):
+            acc = bf[i] * p[0, j]
+            for m in range(nf):
+                acc += af[i, m] * p[4 + m, j]
+            tmp[4 + i, j] = acc
+        tmp[last, j] = weight * p[0, j] + p[last, j]
+    for i in range(nz):  # P = tmp Abar^T + Qbar (row i, columns j <= i)
+        for j in range(min(i + 1, 4)):
+            acc = tmp[i, 0] * a4[j, 0] + tmp[i, 1] * a4[j, 1] + tmp[i, 2] * a4[j, 2] \
+                + tmp[i, 3] * a4[j, 3]
+            if i < 4:
+                acc += q4[i, j]
+            p[i, j] = p[j, i] = acc
+        for j in range(nf):
+            if 4 + j > i:
+                break
+            acc = bf[j] * tmp[i, 0]
+            for m in range(nf):
+                acc += af[j, m] * tmp[i, 4 + m]
+            p[i, 4 + j] = p[4 + j, i] = acc
+        if i == last:
+            p[last, last] = weight * tmp[last, 0] + tmp[last, last]
 
 
 @numba.njit(cache=True)
@@ -227,7 +257,8 @@ def backward_filtered_variance(stored, gains, first_store, dt_s, g, af, bf, cf, 
         for i in range(nf):
             for j in range(nf):
                 s[i, j] += afc[i] * bf[j] + bf[i] * afc[j] + bf[i] * bf[j] * var_u
-        step_matrices(gains[k - 1, 0], gains[k - 1, 1], dt_s, g, qd0, 0.0, a4, q4)
+        if k == nstep - 1 or gains[k - 1, 0] != gains[k, 0] or gains[k - 1, 1] != gains[k, 1]:
+            step_matrices(gains[k - 1, 0], gains[k - 1, 1], dt_s, g, qd0, 0.0, a4, q4)
         abar[:4, :4] = a4
         abar[4:, 0] = bf
         abar[4:, 4:] = af
