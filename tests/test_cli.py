@@ -9,9 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from ipms_mj import cli, runner
+from ipms_mj import cli, engine, load_trials, open_store, runner
 from ipms_mj import config as config_mod
-from ipms_mj import trials as trials_mod
 from ipms_mj.atomic import atomic_open
 
 # Analysis windows that fit in the 1 s trials: batch checks them before simulating.
@@ -50,7 +49,7 @@ def test_simulate_writes_the_interface_arrays(tmp_path, capsys):
 def test_batch_equals_library_run(tmp_path):
     out = tmp_path / "b"
     assert cli.main(["batch", "--trials", "3", "--seed", "2", "--out", str(out), *SHORT]) == 0
-    loaded = trials_mod.load(out / "trials.npz")
+    loaded = load_trials(out)  # trials.zarr
     cfg = config_mod.from_dict(config_mod.parse_set(SHORT[1:]))
     direct = runner.run(cfg, ntrial=3, seed=2)
     np.testing.assert_array_equal(loaded.force, direct.force)
@@ -88,7 +87,7 @@ def test_failed_trials_are_reported_and_the_rest_written(tmp_path, capsys):
     assert "trial 0: state became NaN or inf at step" in capsys.readouterr().err
     run = json.loads((out / "run.json").read_text())
     assert set(run["failed_trials"]) == {"0", "1"}
-    assert trials_mod.load(out / "trials.npz").failed.all()
+    assert load_trials(out).failed.all()
 
 
 def test_interrupted_write_leaves_no_file(tmp_path):
@@ -119,6 +118,7 @@ def test_threads_are_passed_to_the_runner(tmp_path, monkeypatch):
         calls.append(kwargs["threads"])
         return runner.run(*args, **kwargs)
 
+    monkeypatch.setattr(engine, "run", recording_run)
     monkeypatch.setattr(cli.runs, "run", recording_run)
     assert cli.main(["batch", "--trials", "2", "--threads", "1", "--out", str(tmp_path),
                      *SHORT]) == 0
@@ -137,8 +137,9 @@ def test_interrupt_exits_130_and_leaves_no_file(tmp_path, monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli.runs, "run", interrupted)
+    monkeypatch.setattr(engine, "run", interrupted)
     out = tmp_path / "int"
     assert cli.main(["batch", "--trials", "2", "--out", str(out), *SHORT]) == cli.EXIT_INTERRUPTED
-    assert "interrupted" in capsys.readouterr().err
-    assert list(out.iterdir()) == []
+    assert "a batch resumes with --resume" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["trials.zarr"]  # its store, to resume
+    assert not open_store(out).done().any()

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from ipms_mj import cli, runner
+from ipms_mj import cli, engine, runner
 from ipms_mj import trials as trials_mod
 from ipms_mj.analysis import SCHEMA_KEYS, format_report, summarize
 
@@ -33,13 +33,14 @@ SCHEMA = {
 @pytest.fixture(scope="module")
 def batch_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("batch")
-    assert cli.main(["batch", "--trials", "8", "--seed", "3", "--out", str(out), *CONFIG]) == 0
+    assert cli.main(["batch", "--trials", "8", "--seed", "3", "--format", "npz", "--out", str(out),
+                     *CONFIG]) == 0
     return out
 
 
 @pytest.fixture(scope="module")
 def batch(batch_dir):
-    return trials_mod.load(batch_dir / "trials.npz")
+    return trials_mod.load(batch_dir / "trials.npz")  # written with --format npz
 
 
 def analyze(capsys, *argv) -> tuple[int, str, str]:
@@ -207,7 +208,7 @@ def test_batch_summary_leaves_out_failed_trials_and_reports_outliers(
             trials, signals={**trials.signals, "force": force},
             failed=np.arange(trials.ntrial) == 1, failures={1: "trial 1: diverged (test)"})
 
-    monkeypatch.setattr(cli.runs, "run", run_with_a_failure)
+    monkeypatch.setattr(engine, "run", run_with_a_failure)
     out = tmp_path / "b"
     code = cli.main(["batch", "--trials", "6", "--out", str(out), *CONFIG,
                      "--set", "analysis.drop_outliers=true"])

@@ -10,7 +10,7 @@ import pytest
 import rerun.chunk as rc
 from numpy.testing import assert_array_equal
 
-from ipms_mj import cli
+from ipms_mj import cli, load_trials
 from ipms_mj import trials as trials_mod
 from ipms_mj.record import TrialPaths
 
@@ -83,7 +83,7 @@ def test_batch_records_the_given_trials(tmp_path, capsys):
                      "--rrd-trials", "3", "1", *SHORT]) == 0
     assert f"recording of trial(s) [3, 1] -> {rrd}" in capsys.readouterr().out
     assert trial_roots(rrd) == {"trial_1", "trial_3"}
-    trials = trials_mod.load(out / "trials.npz")
+    trials = load_trials(out)  # trials.zarr
     paths = TrialPaths.of("", 3, trials.agent_names)
     assert_array_equal(scalar_series(rrd, paths.finger_force("a_middle", "measured")),
                        trials.measured[3, :, 1])

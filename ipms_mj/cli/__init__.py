@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, runs, study
+from ipms_mj.cli import analyze, batch, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -55,13 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
                                           "loads back with --config.")
     config_args(show)
     runs.simulate_parser(sub)
-    runs.batch_parser(sub)
+    batch.batch_parser(sub)
     analyze.add_parser(sub)
     study.add_parsers(sub)
     return parser
 
 
-_COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
+_COMMANDS = {"simulate": runs.simulate, "batch": batch.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
              "reproduce": study.run_reproduce}
 
@@ -83,5 +83,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         print(f"\nipms-mj {args.command}: interrupted; files already written are complete, "
-              "none is half-written (a sweep resumes with --resume)", file=sys.stderr)
+              "none is half-written (a sweep or a batch resumes with --resume)", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import analysis
+from ipms_mj import analysis, store
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import write_json
 from ipms_mj.batch_summary import summarize_with
@@ -28,7 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run the analyses of docs/analysis.md (RMSE, PCA, UCM, step fit, C_m, R) "
                     "on the finger forces of PATH and print a report.")
     ana.add_argument("path", type=Path, metavar="PATH",
-                     help="trials.npz, an NPZ of t (nstep,) s and force (ntrial, nstep, N) N, "
+                     help="trials.npz, trials.zarr (or a batch's directory), an NPZ of t "
+                          "(nstep,) s and force (ntrial, nstep, N) N, "
                           "or a long CSV with columns trial, time (s) and one per finger (N)")
     steady, transient = ANALYSIS_DEFAULTS.steady_s, ANALYSIS_DEFAULTS.transient_s
     ana.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
@@ -122,7 +123,7 @@ def analyze(args: argparse.Namespace) -> int:
     """Run ``analyze``: load, check everything, summarise, write the JSON, print the report."""
     _check_json_out(args.json)
     jacobian = _load_jacobian(args.jacobian)
-    data = analysis.load_forces(args.path)
+    data = store.load_forces(args.path)  # trials.zarr too
     for note in data.excluded:
         print(f"ipms-mj analyze: note: {note}", file=sys.stderr)
     analysis.window_slice(data.t, args.window_steady, name="--window-steady")

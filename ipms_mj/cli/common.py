@@ -19,6 +19,9 @@ from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
 
+EXIT_RUN_STOPPED = 1
+"""A run stopped by the file system (e.g. a full disk); the chunks it finished are kept."""
+
 EXIT_BAD_INPUT = 2
 
 
@@ -121,6 +124,17 @@ def run_args(parser: argparse.ArgumentParser, *, default_out: str,
     parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
     config_args(parser)
+
+
+def dask_args(parser: argparse.ArgumentParser) -> None:
+    """Add --workers and --scheduler: where the chunks run (default: in this process)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="run the chunks on a local Dask cluster of N worker processes, "
+                            "one thread each (default: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the chunks on the Dask cluster at ADDRESS, e.g. "
+                            "tcp://host:8786 (docs/scaling.md); its workers must see --out")
 
 
 class Progress:

@@ -1,4 +1,4 @@
-"""``ipms-mj simulate`` and ``ipms-mj batch``: runs, their files and summaries."""
+"""``ipms-mj simulate``, and what it shares with ``batch``: run.json, summary.json, exit status."""
 
 from __future__ import annotations
 
@@ -15,11 +15,8 @@ from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     SUMMARY_NAME,
-    InputError,
     Progress,
     checked_rrd,
-    nonnegative_int,
-    positive_int,
     prepare_out,
     resolve_config,
     run_args,
@@ -43,24 +40,6 @@ def simulate_parser(sub: argparse._SubParsersAction) -> None:
     run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
 
 
-def batch_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``batch``."""
-    batch = sub.add_parser("batch", help="run many trials",
-                           description="Run a batch of trials and write DIR/trials.npz, "
-                                       f"DIR/run.json and DIR/{SUMMARY_NAME} (the analyses, "
-                                       "with the config's analysis section).")
-    batch.add_argument("--trials", type=positive_int, default=182,
-                       help="number of trials (default: %(default)s, the study's kept trials)")
-    batch.add_argument("--chunk", type=positive_int, default=256,
-                       help="trials simulated together (memory vs. speed; results do not "
-                            "depend on it; default: %(default)s)")
-    batch.add_argument("--rrd", type=Path, metavar="PATH",
-                       help="also write a Rerun recording of some trials to PATH")
-    batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
-                       help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
-    run_args(batch, default_out="runs/batch")
-
-
 def write_summary(out: Path, trials: Trials, cfg: config_mod.Config, *,
                    command: str = "batch") -> None:
     """Write ``summary.json`` and print which trials it left out and why."""
@@ -81,22 +60,6 @@ def write_summary(out: Path, trials: Trials, cfg: config_mod.Config, *,
         print(f"  left out {len(summary[FAILED_KEY])} failed trial(s): {summary[FAILED_KEY]}")
 
 
-def _rrd_trial_ids(args: argparse.Namespace) -> tuple[int, ...]:
-    """The batch's trial indices to record (``--rrd-trials``, default the first)."""
-    if args.rrd is None:
-        if args.rrd_trials is not None:
-            raise InputError("--rrd-trials: give --rrd PATH too (a batch records only with it)")
-        return ()
-    ids = tuple(args.rrd_trials or (0,))
-    outside = [k for k in ids if k >= args.trials]
-    if outside:
-        raise InputError(f"--rrd-trials: {outside} are not trials of this batch, whose indices "
-                         f"are 0 .. {args.trials - 1}")
-    if len(set(ids)) != len(ids):
-        raise InputError(f"--rrd-trials: each trial at most once, got {list(ids)}")
-    return ids
-
-
 def _run(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int,
          chunk: int) -> tuple[Trials, float]:
     """Simulate, with a progress bar; the trials and the wall time, s."""
@@ -107,30 +70,31 @@ def _run(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int,
     return trials, time.perf_counter() - start
 
 
-def _write_run(out: Path, trials: Trials, cfg: config_mod.Config, args: argparse.Namespace,
-               wall_s: float) -> None:
-    trials.save(out / "trials.npz")
+def write_run_json(out: Path, cfg: config_mod.Config, args: argparse.Namespace, *,
+                   n_trials: int, failures: dict[int, str], wall_s: float,
+                   extra: dict | None = None) -> None:
+    """Write ``run.json``: the command, plant, seed, trials, failures, versions and config."""
     write_json(out / "run.json", {
         "command": args.command,
         "plant": args.plant.value,
         "preset": args.preset,
         "seed": args.seed,
-        "n_trials": trials.ntrial,
+        "n_trials": n_trials,
         "wall_time_s": wall_s,
-        "failed_trials": {str(k): v for k, v in sorted(trials.failures.items())},
+        "failed_trials": {str(k): v for k, v in sorted(failures.items())},
+        **(extra or {}),
         "versions": provenance.versions(),
         "config": cfg.to_dict(),
     })
-    print(f"{trials.ntrial} trial(s) x {trials.t[-1]:g} s in {wall_s:.2f} s -> "
-          f"{out / 'trials.npz'}, {out / 'run.json'}")
 
 
-def _exit_status(trials: Trials) -> int:
-    for message in trials.failures.values():
+def exit_status(failures: dict[int, str], ntrial: int) -> int:
+    """Print the failed trials' messages (stderr); EXIT_TRIALS_FAILED if there were any."""
+    for message in failures.values():
         print(f"failed: {message}", file=sys.stderr)
-    if trials.failures:
-        print(f"{len(trials.failures)} of {trials.ntrial} trials failed; the others were "
-              "written", file=sys.stderr)
+    if failures:
+        print(f"{len(failures)} of {ntrial} trials failed; the others were written",
+              file=sys.stderr)
         return EXIT_TRIALS_FAILED
     return 0
 
@@ -142,23 +106,12 @@ def simulate(args: argparse.Namespace) -> int:
     out = prepare_out(args.out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     trials, wall_s = _run(cfg, args, 1, 1)
-    _write_run(out, trials, cfg, args, wall_s)
+    trials.save(out / "trials.npz")
+    write_run_json(out, cfg, args, n_trials=trials.ntrial, failures=trials.failures,
+                   wall_s=wall_s)
+    print(f"{trials.ntrial} trial(s) x {trials.t[-1]:g} s in {wall_s:.2f} s -> "
+          f"{out / 'trials.npz'}, {out / 'run.json'}")
     write_summary(out, trials, cfg, command="simulate")
     if rrd is not None:
         write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()))
-    return _exit_status(trials)
-
-
-def batch(args: argparse.Namespace) -> int:
-    """Run ``batch``: many trials, their files, summary and optional recording."""
-    cfg = resolve_config(args)
-    check_analysis_settings(cfg)  # summary.json is written after the simulation
-    rrd_ids = _rrd_trial_ids(args)
-    out = prepare_out(args.out)  # first: --rrd may point into it
-    rrd = None if args.rrd is None else checked_rrd(args.rrd)
-    trials, wall_s = _run(cfg, args, args.trials, args.chunk)
-    _write_run(out, trials, cfg, args, wall_s)
-    write_summary(out, trials, cfg)
-    if rrd is not None:
-        write_recording(rrd, trials, cfg, rrd_ids)
-    return _exit_status(trials)
+    return exit_status(trials.failures, trials.ntrial)

@@ -10,6 +10,7 @@ from typing import Any
 
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
+from ipms_mj import engine
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
@@ -19,6 +20,7 @@ from ipms_mj.cli.common import (
     apparatus_model,
     checked_rrd,
     config_args,
+    dask_args,
     nonnegative_int,
     positive_int,
     prepare_out,
@@ -38,6 +40,7 @@ def _study_args(parser: argparse.ArgumentParser, *, trials: int, out: str) -> No
                         help="MuJoCo batch threads (default: 0, all cores)")
     parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
+    dask_args(parser)
     config_args(parser)
 
 
@@ -146,8 +149,9 @@ def run_compare(args: argparse.Namespace) -> int:
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
                         f"compare x{args.trials}")
-    cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed, threads=args.threads,
-                              progress=progress)
+    with engine.dask_client(args.workers, args.scheduler) as client:
+        cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed,
+                                  threads=args.threads, progress=progress, client=client)
     paths = cmp.write(out)
     print(cmp.to_markdown())
     print("-> " + ", ".join(str(p) for p in paths.values()))
@@ -177,8 +181,10 @@ def run_sweep(args: argparse.Namespace) -> int:
     out = prepare_out(args.out)
     progress = Progress(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
-        result = compare_mod.sweep(cfg, grid, ntrial=args.trials, seed=args.seed, out_dir=out,
-                                   resume=args.resume, threads=args.threads, progress=progress)
+        with engine.dask_client(args.workers, args.scheduler) as client:
+            result = compare_mod.sweep(cfg, grid, ntrial=args.trials, seed=args.seed,
+                                       out_dir=out, resume=args.resume, threads=args.threads,
+                                       progress=progress, client=client)
     except ValueError as err:  # --resume on another sweep's or a damaged sweep.json
         if isinstance(err, (config_mod.ConfigError, InputError)):
             raise
@@ -196,8 +202,9 @@ def run_reproduce(args: argparse.Namespace) -> int:
     out = prepare_out(args.out)
     progress = Progress(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                         f"reproduce x{args.trials}")
-    result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,
-                                   threads=args.threads, progress=progress)
+    with engine.dask_client(args.workers, args.scheduler) as client:
+        result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,
+                                       threads=args.threads, progress=progress, client=client)
     write_json(out / REPRODUCE_JSON, result)
     text = compare_mod.reproduce_markdown(result)
     write_text(out / REPRODUCE_MD, text)

@@ -6,7 +6,7 @@ import dataclasses
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ipms_mj import figures
 from ipms_mj.atomic import write_json, write_text
@@ -14,8 +14,12 @@ from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import BetweenPlants
 from ipms_mj.compare.checks import check_config
 from ipms_mj.config import Config
-from ipms_mj.runner import Plant, run
+from ipms_mj.engine import run_trials
+from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 Progress = Callable[[int], None]
 """Called with the number of units (trial-steps) just completed."""
@@ -93,7 +97,7 @@ def compare_units(config: Config, *, ntrial: int) -> int:
 
 
 def compare(config: Config, *, ntrial: int, seed: int, threads: int = 0,
-            progress: Progress | None = None) -> Comparison:
+            progress: Progress | None = None, client: Client | None = None) -> Comparison:
     """Run the ideal and the apparatus plant on the same trials and compare them.
 
     Args:
@@ -102,6 +106,7 @@ def compare(config: Config, *, ntrial: int, seed: int, threads: int = 0,
       seed: the run's seed, >= 0 (trial k uses its k-th stream in both plants).
       threads: MuJoCo batch threads (0: all cores); results do not depend on it.
       progress: called with trial-steps done; `compare_units` in total.
+      client: a Dask client to run the chunks on (None: in-process); the same results.
 
     Returns:
       Both batches, both summaries and the between-plant metrics.
@@ -111,22 +116,25 @@ def compare(config: Config, *, ntrial: int, seed: int, threads: int = 0,
       AnalysisError: if fewer than 2 trials of a plant remain to analyse.
     """
     check_config(config, ntrial=ntrial)
-    return _compare_with(config, _ideal(config, ntrial=ntrial, seed=seed, progress=progress),
-                         ntrial=ntrial, seed=seed, threads=threads, progress=progress)
+    ideal = _ideal(config, ntrial=ntrial, seed=seed, progress=progress, client=client)
+    return _compare_with(config, ideal, ntrial=ntrial, seed=seed, threads=threads,
+                         progress=progress, client=client)
 
 
-def _ideal(config: Config, *, ntrial: int, seed: int,
-           progress: Progress | None) -> tuple[Trials, dict]:
+def _ideal(config: Config, *, ntrial: int, seed: int, progress: Progress | None,
+           client: Client | None = None) -> tuple[Trials, dict]:
     """The ideal plant's trials of `config` and their summary (the first half of `compare`)."""
-    ideal = run(config, ntrial=ntrial, seed=seed, plant=Plant.IDEAL, progress=progress)
+    ideal = run_trials(config, ntrial=ntrial, seed=seed, plant=Plant.IDEAL, progress=progress,
+                       client=client)
     return ideal, summarize_trials(ideal, config)
 
 
 def _compare_with(config: Config, ideal: tuple[Trials, dict], *, ntrial: int, seed: int,
-                  threads: int, progress: Progress | None) -> Comparison:
+                  threads: int, progress: Progress | None,
+                  client: Client | None = None) -> Comparison:
     """`compare` given the ideal plant's trials and summary (which do not see ``apparatus``)."""
-    app = run(config, ntrial=ntrial, seed=seed, plant=Plant.APPARATUS, threads=threads,
-              progress=progress)
+    app = run_trials(config, ntrial=ntrial, seed=seed, plant=Plant.APPARATUS, threads=threads,
+                     progress=progress, client=client)
     return Comparison(config=config, seed=seed, ideal=ideal[0], apparatus=app,
                       summaries={"ideal": ideal[1], "apparatus": summarize_trials(app, config)},
                       between=BetweenPlants.of(ideal[0], app, config.analysis))

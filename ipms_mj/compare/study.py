@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ipms_mj.apparatus_params import Condition
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.runner import run
+from ipms_mj.engine import run_trials
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 TABLE_KEYS = ("n_trials", "rmse", "pca", "ucm", FAILED_KEY)
 """Keys of a plant's entry in `reproduce`: the study's tables, from its summary."""
@@ -50,7 +53,7 @@ def _check_study(config: Config) -> None:
 
 
 def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int = 0,
-              progress: Progress | None = None) -> dict[str, Any]:
+              progress: Progress | None = None, client: Client | None = None) -> dict[str, Any]:
     """Re-run the published simulation study on both plants and return its tables.
 
     One plant at a time (its batch is dropped once summarised, so memory
@@ -63,6 +66,7 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
       seed: the run's seed.
       threads: MuJoCo batch threads (0: all cores).
       progress: called with trial-steps done; `reproduce_units` in total.
+      client: a Dask client to run the chunks on (None: in-process); the same tables.
 
     Returns:
       JSON-ready ``{"n_trials", "seed", "config", "plants": {"ideal": tables,
@@ -78,8 +82,8 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
     plants, wall_s = {}, {}
     for plant in PLANTS:
         start = time.perf_counter()
-        trials = run(config, ntrial=ntrial, seed=seed, plant=plant, threads=threads,
-                     progress=progress)
+        trials = run_trials(config, ntrial=ntrial, seed=seed, plant=plant, threads=threads,
+                            progress=progress, client=client)
         plants[plant.value] = study_tables(summarize_trials(trials, config))
         del trials  # free this batch before the next plant allocates its own
         wall_s[plant.value] = time.perf_counter() - start

@@ -7,7 +7,7 @@ import os
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ipms_mj import figures
 from ipms_mj.analysis import AnalysisError
@@ -25,6 +25,9 @@ from ipms_mj.compare.sweep_files import (
     _write_sweep,
 )
 from ipms_mj.config import Config
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,7 +59,7 @@ def sweep_units(config: Config, grid: Mapping[GridKey, Sequence[Any]], *, ntrial
 
 def sweep(config: Config, grid: Mapping[GridKey, Sequence[Any]], *, ntrial: int, seed: int,
           out_dir: str | os.PathLike[str], resume: bool = False, threads: int = 0,
-          progress: Progress | None = None) -> SweepResult:
+          progress: Progress | None = None, client: Client | None = None) -> SweepResult:
     """`compare` at every grid point; results saved after each point, so a sweep can resume.
 
     Every point's config is built and checked before any simulation. After
@@ -81,6 +84,7 @@ def sweep(config: Config, grid: Mapping[GridKey, Sequence[Any]], *, ntrial: int,
       threads: MuJoCo batch threads (0: all cores).
       progress: called with trial-steps done, `sweep_units` in total; on
         resume first once with the units of the kept points.
+      client: a Dask client to run each point's chunks on (None: in-process).
 
     Returns:
       The points, their records, which ran and which were kept, the file paths.
@@ -109,11 +113,11 @@ def sweep(config: Config, grid: Mapping[GridKey, Sequence[Any]], *, ntrial: int,
         try:
             if ideal_cache is None or ideal_cache[0] != ideal_config:
                 ideal_cache = (ideal_config, _ideal(point.config, ntrial=ntrial, seed=seed,
-                                                    progress=progress))
+                                                    progress=progress, client=client))
             elif progress is not None:
                 progress(ntrial * point.config.trial.nstep)
             cmp = _compare_with(point.config, ideal_cache[1], ntrial=ntrial, seed=seed,
-                                threads=threads, progress=progress)
+                                threads=threads, progress=progress, client=client)
             records[point.key] = _point_record(point, cmp, time.perf_counter() - start)
         except AnalysisError as err:
             records[point.key] = {"assignments": dict(point.assignments), "error": str(err),

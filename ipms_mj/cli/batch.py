@@ -1,0 +1,192 @@
+"""``ipms-mj batch``: many trials, chunk by chunk into DIR/trials.zarr (or trials.npz)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ipms_mj import config as config_mod
+from ipms_mj import engine, store
+from ipms_mj.cli.common import (
+    EXIT_RUN_STOPPED,
+    SUMMARY_NAME,
+    InputError,
+    Progress,
+    checked_rrd,
+    dask_args,
+    nonnegative_int,
+    positive_int,
+    prepare_out,
+    resolve_config,
+    run_args,
+    write_recording,
+)
+from ipms_mj.cli.runs import exit_status, write_run_json, write_summary
+from ipms_mj.compare.checks import check_analysis_settings
+from ipms_mj.trials import AGENT_SIGNALS, Trials
+
+
+def batch_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``batch``."""
+    batch = sub.add_parser(
+        "batch", help="run many trials",
+        description=f"Run a batch of trials, chunk by chunk, into DIR/{store.ZARR_NAME} "
+                    f"(or DIR/{store.NPZ_NAME} with --format npz), and write DIR/run.json and "
+                    f"DIR/{SUMMARY_NAME} (the analyses, with the config's analysis section). "
+                    "docs/scaling.md: the store, --resume and Dask.")
+    batch.add_argument("--trials", type=positive_int, default=182,
+                       help="number of trials (default: %(default)s, the study's kept trials)")
+    batch.add_argument("--chunk", type=positive_int, default=256,
+                       help="trials simulated together, one store chunk, one Dask task (memory "
+                            "vs. speed; results do not depend on it; default: %(default)s)")
+    batch.add_argument("--format", choices=("zarr", "npz"), default="zarr",
+                       help=f"zarr: {store.ZARR_NAME}, chunked, compressed, resumable "
+                            f"(default); npz: one {store.NPZ_NAME}, all trials in memory")
+    batch.add_argument("--signals", metavar="A,B,...",
+                       help="signals to store (zarr; default: all the plant returns; must "
+                            "include force)")
+    batch.add_argument("--dtype", choices=store.DTYPES, default="float64",
+                       help="dtype of the stored signals (zarr; default: %(default)s)")
+    batch.add_argument("--resume", action="store_true",
+                       help=f"finish the interrupted batch in DIR/{store.ZARR_NAME}: only its "
+                            "missing chunks run (same config, seed, trials, chunk, signals)")
+    batch.add_argument("--rrd", type=Path, metavar="PATH",
+                       help="also write a Rerun recording of some trials to PATH")
+    batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
+                       help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
+    dask_args(batch)
+    run_args(batch, default_out="runs/batch")
+
+
+def _rrd_trial_ids(args: argparse.Namespace) -> tuple[int, ...]:
+    """The batch's trial indices to record (``--rrd-trials``, default the first)."""
+    if args.rrd is None:
+        if args.rrd_trials is not None:
+            raise InputError("--rrd-trials: give --rrd PATH too (a batch records only with it)")
+        return ()
+    ids = tuple(args.rrd_trials or (0,))
+    outside = [k for k in ids if k >= args.trials]
+    if outside:
+        raise InputError(f"--rrd-trials: {outside} are not trials of this batch, whose indices "
+                         f"are 0 .. {args.trials - 1}")
+    if len(set(ids)) != len(ids):
+        raise InputError(f"--rrd-trials: each trial at most once, got {list(ids)}")
+    return ids
+
+
+def _open_or_plan(args: argparse.Namespace, cfg: config_mod.Config, out: Path,
+                  specs: dict[str, store.SignalSpec], signals: tuple[str, ...]
+                  ) -> tuple[store.TrialStore | None, int]:
+    """The store to resume (None: a new run) and the number of trials still to run."""
+    if not args.resume:
+        return None, args.trials
+    try:
+        old = store.open_store(out)
+    except ValueError as err:
+        raise InputError(f"--resume: {err}") from None
+    try:
+        old.check_same_run(store.run_attrs(cfg, seed=args.seed, plant=args.plant,
+                                           ntrial=args.trials, chunk_size=args.chunk,
+                                           signals=signals, dtype=args.dtype))
+    except store.StoreMismatch as err:
+        raise InputError(str(err)) from None
+    missing = np.flatnonzero(~old.done())
+    return old, sum(b - a for a, b in map(old.bounds, missing))
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    if args.format == "npz":
+        for flag, given in (("--resume", args.resume), ("--signals", args.signals is not None),
+                            ("--dtype", args.dtype != "float64")):
+            if given:
+                raise InputError(f"{flag}: only with --format zarr (trials.npz holds every "
+                                 "signal in float64)")
+
+
+def batch(args: argparse.Namespace) -> int:
+    """Run ``batch``: many trials, their files, summary and optional recording."""
+    _check_args(args)
+    cfg = resolve_config(args)
+    check_analysis_settings(cfg)  # summary.json is written after the simulation
+    rrd_ids = _rrd_trial_ids(args)
+    out = prepare_out(args.out)  # first: --rrd may point into it
+    rrd = None if args.rrd is None else checked_rrd(args.rrd)
+    specs = store.plant_signals(cfg, args.plant)  # a 2-sample trial: also checks the plant
+    try:
+        signals = store.choose_signals(specs, args.signals)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    resumed, todo = _open_or_plan(args, cfg, out, specs, signals)
+    needs = store.estimate(specs, signals, nstep=cfg.trial.nstep, nagent=cfg.nagent,
+                           ntrial=todo, chunk_size=args.chunk, dtype=args.dtype,
+                           npz=args.format == "npz", local_workers=args.workers or 0)
+    try:
+        store.check_fits(needs, out, what=f"--trials {args.trials}")
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    progress = Progress(args.trials * cfg.trial.nstep, f"{args.plant.value} x{args.trials}")
+    spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads)
+    start = time.perf_counter()
+    try:
+        with engine.dask_client(args.workers, args.scheduler) as client:
+            if args.format == "npz":
+                trials = engine.run_trials(cfg, ntrial=args.trials, seed=args.seed,
+                                           plant=args.plant, chunk_size=args.chunk,
+                                           threads=args.threads, client=client,
+                                           progress=progress)
+                trials.save(out / store.NPZ_NAME)
+                failures, path = trials.failures, out / store.NPZ_NAME
+            else:
+                zarr_store = resumed or store.TrialStore.create(
+                    out / store.ZARR_NAME, config=cfg, seed=args.seed, plant=args.plant,
+                    ntrial=args.trials, chunk_size=args.chunk, specs=specs, signals=signals,
+                    dtype=args.dtype)
+                engine.run_to_store(zarr_store, spec, client=client, progress=progress)
+                failures, path = zarr_store.failures(), zarr_store.path
+                trials = _force_only(zarr_store)
+    except (engine.DiskFull, OSError) as err:
+        print(f"ipms-mj batch: stopped: {_stopped(err)}", file=sys.stderr)
+        return EXIT_RUN_STOPPED
+    wall_s = time.perf_counter() - start
+    write_run_json(out, cfg, args, n_trials=args.trials, failures=failures, wall_s=wall_s,
+                   extra={"trials_file": path.name, "signals": list(signals),
+                          "dtype": args.dtype, "chunk": args.chunk})
+    print(f"{args.trials} trial(s) x {cfg.trial.duration_s:g} s in {wall_s:.2f} s -> "
+          f"{path}, {out / 'run.json'}")
+    write_summary(out, trials, cfg)
+    if rrd is not None:
+        write_recording(rrd, engine.concat([spec.simulate(k, k + 1) for k in rrd_ids]), cfg,
+                        rrd_ids)
+    return exit_status(failures, args.trials)
+
+
+def _stopped(err: Exception) -> str:
+    """One line for a run stopped by the file system."""
+    if isinstance(err, engine.DiskFull):
+        return str(err)
+    return f"{getattr(err, 'filename', None) or 'writing the trials'}: {err.strerror or err}"
+
+
+def _force_only(zarr_store: store.TrialStore) -> Trials:
+    """The store's forces as the `Trials` that `write_summary` reads (force, t, ids, failed).
+
+    Interim, until summary.json streams over ``zarr_store.iter_chunks``: the
+    other agent signals are zero-byte NaN placeholders (read-only broadcasts),
+    never written anywhere; the forces are loaded whole.
+    """
+    force = zarr_store.read("force").astype(np.float64, copy=False)
+    placeholder = np.broadcast_to(np.float64(np.nan), force.shape)
+    return Trials(
+        t=zarr_store.read("t"),
+        signals={name: force if name == "force" else placeholder
+                 for name in AGENT_SIGNALS},
+        shares=zarr_store.read("shares"), desired=zarr_store.read("desired"),
+        desired_rate=zarr_store.read("desired_rate"),
+        target_force_n=float(zarr_store.attrs["target_force_n"]),
+        agent_names=tuple(str(n) for n in zarr_store.read("agent_names")),
+        trial_index=zarr_store.read("trial_index"), failed=zarr_store.read("failed"),
+        failures=zarr_store.failures())

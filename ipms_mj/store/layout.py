@@ -1,0 +1,74 @@
+"""What a run stores: the per-trial arrays of a plant, their dims, the signals chosen.
+
+Every array of a run's `Trials` whose first axis is the trial is one store
+array. Its per-trial shape comes from a probe: one trial of two samples of the
+same config and plant, so the layout always matches what the plant returns.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ipms_mj.config import Config
+from ipms_mj.runner import Plant, run
+
+DTYPES = ("float64", "float32")
+"""Allowed dtypes of the stored signals (``--dtype``)."""
+
+PER_TRIAL_META = ("shares", "trial_index", "failed")
+"""Per-trial arrays stored whatever the signals chosen (always in their own dtype)."""
+
+_OWN_AXIS = ("qpos",)
+"""Signals whose third axis is not the fingers but their own (``qpos``: the joints)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SignalSpec:
+    """One per-trial time series of a plant.
+
+    Attributes:
+      name: its `Trials` name (``force``, ``qpos``, ...).
+      dims: axis names, ``("trial", "time", ...)``.
+      tail: the shape after the time axis: () or (nagent,) or (nq,).
+    """
+
+    name: str
+    dims: tuple[str, ...]
+    tail: tuple[int, ...]
+
+    def values_per_step(self) -> int:
+        """Numbers stored per trial and time sample."""
+        return int(np.prod(self.tail, dtype=np.int64))
+
+
+def plant_signals(config: Config, plant: Plant) -> dict[str, SignalSpec]:
+    """Every per-trial time series `plant` returns for `config`, by name (a 2-sample probe)."""
+    probe_trial = dataclasses.replace(config.trial, duration_s=1.0 / config.trial.control_rate_hz)
+    probe = run(dataclasses.replace(config, trial=probe_trial), ntrial=1, plant=plant, threads=1)
+    specs = {}
+    for name, arr in {**probe.signals, **probe.extra}.items():
+        tail = arr.shape[2:]
+        third = () if not tail else ((name,) if name in _OWN_AXIS else ("finger",))
+        specs[name] = SignalSpec(name=name, dims=("trial", "time", *third), tail=tail)
+    return specs
+
+
+def choose_signals(available: dict[str, SignalSpec], text: str | None) -> tuple[str, ...]:
+    """The signals named in ``--signals a,b,...`` (None: all), in the plant's order.
+
+    Raises:
+      ValueError: naming an unknown signal and the allowed ones, or if ``force``
+        (which summary.json analyses) is left out.
+    """
+    if text is None:
+        return tuple(available)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in available]
+    if unknown or not names:
+        raise ValueError(f"--signals: must be a comma-separated subset of "
+                         f"{','.join(available)}, got {text!r}")
+    if "force" not in names:
+        raise ValueError(f"--signals: must include force (summary.json analyses it), got {text!r}")
+    return tuple(n for n in available if n in names)

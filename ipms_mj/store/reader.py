@@ -1,0 +1,89 @@
+"""One reader for a run's trials: ``trials.npz``, ``trials.zarr`` or the run directory."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ipms_mj import analysis
+from ipms_mj import trials as trials_mod
+from ipms_mj.analysis.dataio import ForceData
+from ipms_mj.store.zarrstore import TrialStore
+from ipms_mj.trials import Trials
+
+ZARR_NAME, NPZ_NAME = "trials.zarr", "trials.npz"
+"""File names of a run's trials in its directory (`batch` writes the first by default)."""
+
+
+def _zarr_path(path: Path) -> Path | None:
+    """The store `path` names (itself, or ``path/trials.zarr``), or None for another file."""
+    if (path / "zarr.json").is_file():
+        return path
+    if (path / ZARR_NAME / "zarr.json").is_file():
+        return path / ZARR_NAME
+    return None
+
+
+def open_store(path: str | os.PathLike[str]) -> TrialStore:
+    """The ``trials.zarr`` at `path` (the store or its run directory), to stream its chunks.
+
+    ``open_store(DIR).iter_chunks("force")`` yields (trial_ids, force (k, nstep,
+    nagent)) per chunk, failed trials left out: the input of a streaming summary.
+
+    Raises:
+      ValueError: naming `path` if there is no complete store there.
+    """
+    found = _zarr_path(Path(path))
+    if found is None:
+        raise ValueError(f"{path}: no trials.zarr there")
+    return TrialStore.open(found)
+
+
+def load_trials(path: str | os.PathLike[str]) -> Trials:
+    """A run's trials, whole in memory, from ``trials.npz``, ``trials.zarr`` or their directory.
+
+    A directory with both reads ``trials.zarr``. For runs larger than memory
+    stream the store's chunks with `open_store` instead.
+
+    Raises:
+      ValueError: naming the file, if it is neither, lacks a signal
+        `Trials` needs (a store made with ``--signals``) or is not finished.
+    """
+    path = Path(path)
+    found = _zarr_path(path)
+    if found is not None:
+        return TrialStore.open(found).to_trials()
+    if path.is_dir():
+        path = path / NPZ_NAME
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file (expected {NPZ_NAME}, {ZARR_NAME} or their "
+                         "directory)")
+    return trials_mod.load(path)
+
+
+def load_forces(path: str | os.PathLike[str], *, signal: str = "force") -> ForceData:
+    """`analysis.load_forces`, and a ``trials.zarr`` (or its run directory) besides.
+
+    Raises:
+      AnalysisError: naming the file, as `analysis.load_forces` does.
+    """
+    found = _zarr_path(Path(path))
+    if found is None:
+        return analysis.load_forces(path, signal=signal)
+    try:
+        store = TrialStore.open(found)
+        parts = list(store.iter_chunks(signal))
+    except ValueError as err:
+        raise analysis.AnalysisError(str(err)) from None
+    failures = store.failures()
+    if not any(len(ids) for ids, _ in parts):
+        raise analysis.AnalysisError(f"{found}: every trial failed in simulation")
+    return ForceData(t=store.read("t"), force=np.concatenate([f for _, f in parts]),
+                     agent_names=tuple(str(n) for n in store.read("agent_names")),
+                     trial_ids=tuple(int(i) for ids, _ in parts for i in ids),
+                     target_force_n=float(store.attrs["target_force_n"]),
+                     source=f"{found} [{signal}]",
+                     excluded=tuple(f"trial {k} failed in simulation: left out"
+                                    for k in sorted(failures)))
