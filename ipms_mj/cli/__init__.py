@@ -6,7 +6,9 @@ their ``summary.json``; a recording with ``--rrd``); ``analyze`` (the analyses
 of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
 (the ideal plant against the apparatus, docs/compare.md).
 
-Exit status: 0 success; 2 bad input, reported in one line before any long
+Exit status: 0 success; 1 a run stopped by the file system (a full disk: the
+chunks of trials.zarr already written are kept, ``batch --resume`` finishes
+it); 2 bad input, reported in one line before any long
 work (nothing was simulated or analysed); 3 the run finished but some trials
 failed (their messages are printed and stored in ``run.json``; the other
 trials' results are written); 130 interrupted (Ctrl-C): every file written
@@ -27,6 +29,7 @@ from ipms_mj.cli import analyze, batch, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
+    EXIT_RUN_STOPPED,
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     SUMMARY_NAME,
@@ -35,7 +38,8 @@ from ipms_mj.cli.common import (
     resolve_config,
 )
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TRIALS_FAILED", "FAILED_KEY",
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_RUN_STOPPED", "EXIT_TRIALS_FAILED",
+           "FAILED_KEY",
            "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
 
 
