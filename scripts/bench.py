@@ -55,8 +55,17 @@ the allocator reuses it afterwards). JSON keys are stable:
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
 
+- store_bytes_per_trial, store_compression_ratio, store_write_mb_per_s,
+  batch_peak_rss_mb, dask_2w_over_1w, dask_overhead, ...: the store, memory
+  and Dask figures, defined in scripts/bench_store.py (``--only store``,
+  ``--only memory``, ``--only dask`` run one group alone). batch_peak_rss_mb
+  is for 20,000 ideal trials x 23 s (force only, float32: ~7.4 GB of disk).
+
+``batch_cli_s`` runs ``batch`` as it is: since issue 12 it writes
+``trials.zarr`` (compressed) instead of ``trials.npz``.
+
 ``--quick`` runs 20 trials x 5 s (analysis windows steady 3-5 s, transient
-1-3 s) in well under a minute.
+1-3 s; batch_peak_rss_mb: 2,000 trials x 5 s) in a few minutes.
 """
 
 from __future__ import annotations
@@ -76,6 +85,7 @@ import mujoco
 import mujoco.batch
 import numba
 import numpy as np
+from bench_store import bench_dask, bench_memory, bench_store  # scripts/, beside this file
 
 from ipms_mj import analysis, cli, laws, runner
 from ipms_mj import compare as compare_mod
@@ -84,6 +94,9 @@ from ipms_mj.plants import apparatus
 from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
+
+PEAK_RSS_TRIALS = 20_000
+"""Trials of batch_peak_rss_mb (the issue's target: <= 2000 MB for 20,000 x 23 s)."""
 
 
 def _best(fn, repeat: int) -> float:
@@ -299,6 +312,8 @@ def main() -> None:
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
+    parser.add_argument("--only", choices=("store", "memory", "dask"),
+                        help="run only this group of figures (scripts/bench_store.py)")
     args = parser.parse_args()
     ntrial, duration = (20, 5.0) if args.quick else (182, 23.0)
     assignments = [f"trial.duration_s={duration}", "trial.control_rate_hz=1000.0"]
@@ -307,6 +322,14 @@ def main() -> None:
     cfg = config_mod.from_dict(config_mod.parse_set(assignments))
     results: dict[str, object] = {"n_trials": ntrial, "duration_s": duration,
                                   "control_rate_hz": 1000.0, "machine": platform.machine()}
+    groups = {"store": lambda: bench_store(cfg, ntrial),
+              "memory": lambda: bench_memory(assignments, 2000 if args.quick else
+                                             PEAK_RSS_TRIALS, duration),
+              "dask": lambda: bench_dask(cfg, ntrial)}
+    if args.only:
+        results.update(groups[args.only]())
+        _report(results, args.json)
+        return
     ideal = bench_ideal(cfg, ntrial, args.repeat)
     results["ideal_batch_s"] = ideal.pop("ideal_batch_s")
     results.update(bench_analysis(cfg, ntrial, args.repeat))
@@ -317,10 +340,16 @@ def main() -> None:
     one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
     results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
     results.update(bench_study(cfg, ntrial, args.threads))
+    for group in groups.values():
+        results.update(group())
+    _report(results, args.json)
+
+
+def _report(results: dict[str, object], json_out: str | None) -> None:
     for key, value in results.items():
         print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
-    if args.json:
-        with open(args.json, "w") as handle:
+    if json_out:
+        with open(json_out, "w") as handle:
             json.dump(results, handle, indent=2)
             handle.write("\n")
 
