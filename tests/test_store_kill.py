@@ -8,6 +8,8 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
+
 from ipms_mj import cli, load_trials, open_store, runner
 from ipms_mj.runner import Plant
 from tests.test_store import ARGS, CFG, assert_same_trials
@@ -50,14 +52,16 @@ def test_a_killed_batch_resumes_to_the_same_trials(tmp_path):
     result = subprocess.run([sys.executable, "-c", KILLER, str(tmp_path), repr(cases), *ARGS],
                             capture_output=True, text=True, check=True)
     assert result.stdout.split() == [w for _, chunk, _, _ in cases for w in (str(chunk), "True")]
+    longest = max(ntrial for _, ntrial, _ in CASES)  # trial k is the same in any run: slice it
+    references = {plant: runner.run(CFG, ntrial=longest, seed=3, plant=plant, threads=1)
+                  for plant in Plant}
     for name, chunk, ntrial, complete in cases:
         plant, out = Plant(name), tmp_path / f"{name}-{chunk}"
         assert int(open_store(out).done().sum()) == complete
         assert cli.main(["batch", "--plant", plant.value, "--trials", str(ntrial), "--chunk",
                          str(chunk), "--seed", "3", "--threads", "1", "--out", str(out),
                          "--resume", *ARGS]) == 0
-        assert_same_trials(load_trials(out),
-                           runner.run(CFG, ntrial=ntrial, seed=3, plant=plant, threads=1))
+        assert_same_trials(load_trials(out), references[plant].select(np.arange(ntrial)))
 
 
 PEAK = textwrap.dedent("""
