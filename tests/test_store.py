@@ -162,3 +162,19 @@ def test_estimate_counts_the_chunk_not_the_run():
     assert large.disk_bytes == 10**4 * small.disk_bytes
     f32 = store.estimate(specs, ("force",), ntrial=100, **{**kw, "dtype": "float32"})
     assert f32.disk_bytes == 100 * 1000 * 4 * 4
+
+
+def test_chunk_iterators_mark_or_leave_out_the_failed_trials(tmp_path):
+    cfg = make_config("trial.control_rate_hz=10", "consensus.eta=1000",
+                      "analysis.filter_hz=0")  # every trial diverges (as in test_cli)
+    specs = store.plant_signals(cfg, Plant.IDEAL)
+    st = TrialStore.create(tmp_path / "f.zarr", config=cfg, seed=0, plant=Plant.IDEAL,
+                           ntrial=3, chunk_size=2, specs=specs, signals=("force",),
+                           dtype="float64")
+    engine.run_to_store(st, engine.RunSpec(cfg, 0, Plant.IDEAL))
+    marked = list(st.iter_marked())
+    assert [ids.tolist() for ids, _, _ in marked] == [[0, 1], [2]]
+    assert all(failed.all() for _, _, failed in marked)
+    assert [len(ids) for ids, _ in st.iter_chunks()] == [0, 0]
+    assert set(st.failures()) == {0, 1, 2}
+    assert "state became NaN or inf" in st.failures()[2]

@@ -134,7 +134,8 @@ def dask_args(parser: argparse.ArgumentParser) -> None:
                             "one thread each (default: in this process)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="run the chunks on the Dask cluster at ADDRESS, e.g. "
-                            "tcp://host:8786 (docs/scaling.md); its workers must see --out")
+                            "tcp://host:8786 (docs/scaling.md; for batch, its workers must see "
+                            "--out)")
 
 
 class Progress:

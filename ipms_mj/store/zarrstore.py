@@ -175,17 +175,18 @@ class TrialStore:
             [trials.failures.get(int(k), "") for k in trials.trial_index], dtype=object)
         self.group["done"][index] = True
 
-    def iter_chunks(self, signal: str = "force", *, drop_failed: bool = True,
-                    dtype: str | None = "float64") -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """Stream one signal chunk by chunk (memory: one chunk).
+    def iter_marked(self, signal: str = "force", *, dtype: str | None = "float64"
+                    ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Stream one signal chunk by chunk, every trial, with its failure mark.
+
+        The input of `batch_summary.summarize_trial_chunks` (memory: one chunk).
 
         Args:
           signal: a stored signal.
-          drop_failed: leave failed trials out (their samples after the failure are NaN).
           dtype: cast to it (None: as stored).
 
         Yields:
-          (trial_ids (k,), values (k, nstep, ...)) per complete chunk, in trial order.
+          (trial_ids (k,), values (k, nstep, ...), failed (k,) bool) per chunk, in order.
 
         Raises:
           ValueError: if `signal` is not stored or a chunk is not complete.
@@ -194,11 +195,21 @@ class TrialStore:
         for index in range(self.nchunk):
             rows = slice(*self.bounds(index))
             values = self.group[signal][rows]
-            ids = self.group["trial_index"][rows]
-            if drop_failed:
-                keep = ~self.group["failed"][rows]
-                values, ids = values[keep], ids[keep]
-            yield ids, values if dtype is None else values.astype(dtype, copy=False)
+            yield (self.group["trial_index"][rows],
+                   values if dtype is None else values.astype(dtype, copy=False),
+                   np.asarray(self.group["failed"][rows], dtype=bool))
+
+    def iter_chunks(self, signal: str = "force", *, dtype: str | None = "float64"
+                    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Stream one signal chunk by chunk, failed trials left out (memory: one chunk).
+
+        Yields:
+          (trial_ids (k,), values (k, nstep, ...)) per chunk, in trial order
+          (`iter_marked` without the failed trials, whose samples after the
+          failure are NaN).
+        """
+        for ids, values, failed in self.iter_marked(signal, dtype=dtype):
+            yield (ids, values) if not failed.any() else (ids[~failed], values[~failed])
 
     def _check_readable(self, *signals: str) -> None:
         missing = [s for s in signals if s not in self.signals]
