@@ -38,7 +38,7 @@ def test_reproduce_tables_equal_analyze_of_the_same_batch(tmp_path, capsys):
     batch = tmp_path / "b"
     assert cli.main(["batch", "--plant", "ideal", "--trials", "3", "--seed", "5",
                      "--out", str(batch), *SHORT]) == 0
-    assert cli.main(["analyze", str(batch / "trials.npz"), "--window-steady", "2", "3",
+    assert cli.main(["analyze", str(batch), "--window-steady", "2", "3",
                      "--window-transient", "0.5", "2", "--json", str(tmp_path / "a.json")]) == 0
     analyzed = json.loads((tmp_path / "a.json").read_text())
     ideal = tables["plants"]["ideal"]
