@@ -40,6 +40,14 @@ class DiskFull(Exception):
     """The store's file system filled up during the run; the finished chunks are kept."""
 
 
+class ClusterError(Exception):
+    """The Dask scheduler given cannot be reached (before any work)."""
+
+
+CONNECT_TIMEOUT_S = 10
+"""How long `dask_client` tries to reach a scheduler, s."""
+
+
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None
                 ) -> Iterator[Client | None]:
@@ -51,6 +59,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None
 
     Yields:
       The client, or None (neither given: run in-process); closed on exit.
+
+    Raises:
+      ClusterError: naming --scheduler, if it cannot be reached in `CONNECT_TIMEOUT_S`.
     """
     if workers is None and scheduler is None:
         yield None
@@ -58,7 +69,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None
     from distributed import Client, LocalCluster  # noqa: PLC0415 (dask imports in ~1 s)
 
     if scheduler is not None:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, ValueError, TypeError) as err:
+            raise ClusterError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+        with client:
             yield client
         return
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -79,6 +79,7 @@ def test_signals_and_dtype_choose_what_is_stored(tmp_path, capsys):
     (["--format", "npz", "--resume"], "--resume: only with --format zarr"),
     (["--resume"], "--resume: "),  # nothing to resume
     (["--trials", "10000000"], "--trials 10000000: needs about"),
+    (["--scheduler", "nonsense"], "--scheduler nonsense: cannot connect"),
     (["--format", "npz", "--trials", "200000", "--set", "trial.duration_s=23",
       "analysis.steady_s=[16,23]"], "of memory"),
 ])

@@ -22,7 +22,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ipms_mj import analysis
+from ipms_mj import analysis, engine
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
 from ipms_mj.cli import analyze, batch, runs, study
@@ -79,7 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.write(resolve_config(args).to_toml())
             return 0
         return _COMMANDS[args.command](args)
-    except (InputError, config_mod.ConfigError, analysis.AnalysisError) as err:
+    except (InputError, config_mod.ConfigError, analysis.AnalysisError,
+            engine.ClusterError) as err:
         print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
