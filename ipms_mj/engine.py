@@ -114,8 +114,13 @@ def write_chunk_task(spec: RunSpec, path: str, index: int) -> dict[int, str]:
     Returns:
       The chunk's failed trials, id -> message.
     """
-    store = TrialStore.open(path)
-    trials = spec.simulate(*store.bounds(index))
+    return _write_one(TrialStore.open(path), spec, index, None)
+
+
+def _write_one(store: TrialStore, spec: RunSpec, index: int,
+               progress: Progress | None) -> dict[int, str]:
+    """Simulate chunk `index`, write it, mark it; its failures (its arrays die on return)."""
+    trials = spec.simulate(*store.bounds(index), progress=progress)
     store.write_chunk(index, trials)
     return trials.failures
 
@@ -144,10 +149,8 @@ def run_to_store(store: TrialStore, spec: RunSpec, *, client: Client | None = No
     failures: dict[int, str] = {}
     try:
         if client is None:
-            for index in todo:
-                trials = spec.simulate(*store.bounds(index), progress=progress)
-                store.write_chunk(index, trials)
-                failures.update(trials.failures)
+            for index in todo:  # one chunk alive at a time: the last is freed before the next
+                failures.update(_write_one(store, spec, index, progress))
         else:
             failures = _on_dask(client, store, todo, spec, progress)
     except OSError as err:
