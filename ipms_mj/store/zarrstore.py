@@ -34,8 +34,14 @@ from ipms_mj.trials import AGENT_SIGNALS, Trials
 FORMAT = "ipms-mj trials.zarr v1"
 """The group attribute ``format`` of a store this module wrote."""
 
-_COMPRESSOR = zarr.codecs.BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
-"""Blosc zstd with byte shuffle: the high bytes of floats of one scale compress well."""
+_COMPRESSOR = zarr.codecs.BloscCodec(cname="zstd", clevel=1, shuffle="bitshuffle")
+"""Blosc zstd level 1 with bit shuffle: the sign and exponent bits of floats of one scale.
+
+On 16 ideal trials x 23 s (all signals, float64) this machine measured, as
+(compression ratio, MB/s written): zstd 1 bitshuffle (1.31, 71), zstd 3
+byte shuffle (1.26, 30), lz4 5 byte shuffle (1.19, 115), Zarr's default
+zstd (1.17, 65). The noise-driven signals hold little to compress.
+"""
 
 
 class StoreMismatch(ValueError):
