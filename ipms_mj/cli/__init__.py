@@ -9,7 +9,9 @@ of docs/analysis.md on a force file); ``export`` (a run's trials as CSV or
 expected summary numbers of an ideal batch and their sampling SDs, from the
 model's exact moments, docs/theory.md).
 
-Exit status: 0 success; 2 bad input, reported in one line before any long
+Exit status: 0 success; 1 a run stopped by the file system (a full disk: the
+chunks of trials.zarr already written are kept, ``batch --resume`` finishes
+it); 2 bad input, reported in one line before any long
 work (nothing was simulated or analysed); 3 the run finished but some trials
 failed (their messages are printed and stored in ``run.json``; the other
 trials' results are written); 130 interrupted (Ctrl-C), 143 terminated
@@ -23,14 +25,15 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ipms_mj import analysis, provenance
+from ipms_mj import analysis, engine, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, export, plot, runs, study
+from ipms_mj.cli import analyze, batch, export, plot, runs, study
 from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
+    EXIT_RUN_STOPPED,
     EXIT_TERMINATED,
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
@@ -42,7 +45,8 @@ from ipms_mj.cli.common import (
 from ipms_mj.entry import stopped
 from ipms_mj.shares import SharesError
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED", "EXIT_TRIALS_FAILED",
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_RUN_STOPPED",
+           "EXIT_TERMINATED", "EXIT_TRIALS_FAILED",
            "FAILED_KEY", "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
 
 
@@ -72,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           "loads back with --config.")
     config_args(show)
     runs.simulate_parser(sub)
-    runs.batch_parser(sub)
+    batch.batch_parser(sub)
     analyze.add_parser(sub)
     export.add_parser(sub)
     plot.add_parser(sub)
@@ -81,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
+_COMMANDS = {"simulate": runs.simulate, "batch": batch.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
              "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot,
              "predict": predict_cmd.predict}
@@ -97,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.write(resolve_config(args).to_toml())
             return 0
         return _COMMANDS[args.command](args)
-    except (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError) as err:
+    except (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError,
+            engine.ClusterError) as err:
         print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
@@ -106,5 +111,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM under the console script
         what, code = stopped(err)
         print(f"\nipms-mj {args.command}: {what}; files already written are complete, "
-              "none is half-written (a sweep resumes with --resume)", file=sys.stderr)
+              "none is half-written (a sweep or a batch resumes with --resume)", file=sys.stderr)
         return code

@@ -25,6 +25,9 @@ from ipms_mj.trials import Trials
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView
 
+EXIT_RUN_STOPPED = 1
+"""A run stopped by the file system (e.g. a full disk); the chunks it finished are kept."""
+
 EXIT_BAD_INPUT = 2
 
 
@@ -126,6 +129,18 @@ def run_args(parser: argparse.ArgumentParser, *, default_out: str,
     parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
     config_args(parser)
+
+
+def dask_args(parser: argparse.ArgumentParser) -> None:
+    """Add --workers and --scheduler: where the chunks run (default: in this process)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="run the chunks on a local Dask cluster of N worker processes, "
+                            "one thread each (default: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the chunks on the Dask cluster at ADDRESS, e.g. "
+                            "tcp://host:8786 (docs/scaling.md; for batch, its workers must see "
+                            "--out)")
 
 
 class Progress:
