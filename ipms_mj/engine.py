@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ipms_mj.config import Config
-from ipms_mj.runner import Plant, run
+from ipms_mj.runner import Plant, iter_chunks, run
 from ipms_mj.store.zarrstore import TrialStore
 from ipms_mj.trials import Trials
 
@@ -100,8 +100,10 @@ class RunSpec:
 
     def simulate(self, a: int, b: int, progress: Progress | None = None) -> Trials:
         """Trials a .. b - 1, bit-identical to the same trials of any bigger run."""
-        return run(self.config, ntrial=b - a, first_trial=a, seed=self.seed, plant=self.plant,
-                   chunk_size=b - a, threads=self.threads, progress=progress)
+        # One chunk of the runner's stream: `run` would copy it into a whole-run buffer.
+        return next(iter_chunks(self.config, ntrial=b - a, first_trial=a, seed=self.seed,
+                                plant=self.plant, chunk_size=b - a, threads=self.threads,
+                                progress=progress))
 
     def on_worker(self) -> RunSpec:
         """The spec a Dask worker runs: one MuJoCo thread for threads=0 (a worker is one)."""

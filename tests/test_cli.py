@@ -118,7 +118,11 @@ def test_threads_are_passed_to_the_runner(tmp_path, monkeypatch):
         calls.append(kwargs["threads"])
         return runner.run(*args, **kwargs)
 
-    monkeypatch.setattr(engine, "run", recording_run)
+    def recording_chunks(*args, **kwargs):  # batch's chunks (engine.RunSpec.simulate)
+        calls.append(kwargs["threads"])
+        return runner.iter_chunks(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "iter_chunks", recording_chunks)
     monkeypatch.setattr(cli.runs, "run", recording_run)
     assert cli.main(["batch", "--trials", "2", "--threads", "1", "--out", str(tmp_path / "b"),
                      *SHORT]) == 0
@@ -137,7 +141,7 @@ def test_interrupt_exits_130_and_leaves_no_file(tmp_path, monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(engine, "run", interrupted)
+    monkeypatch.setattr(engine, "iter_chunks", interrupted)
     out = tmp_path / "int"
     assert cli.main(["batch", "--trials", "2", "--out", str(out), *SHORT]) == cli.EXIT_INTERRUPTED
     assert "a batch resumes with --resume" in capsys.readouterr().err

@@ -209,16 +209,16 @@ def test_bad_input_exits_2_with_one_line_naming_it(capsys, tmp_path, batch_dir, 
 
 def test_batch_summary_leaves_out_failed_trials_and_reports_outliers(
         capsys, tmp_path, monkeypatch):
-    def run_with_a_failure(*args, **kwargs):  # trial 1 diverges, trial 2 is an outlier
-        trials = runner.run(*args, **kwargs)
-        force = trials.force.copy()
-        force[1, 300:] = np.nan
-        force[2, :, 3] *= 0.05
-        return dataclasses.replace(
-            trials, signals={**trials.signals, "force": force},
-            failed=np.arange(trials.ntrial) == 1, failures={1: "trial 1: diverged (test)"})
+    def chunks_with_a_failure(*args, **kwargs):  # trial 1 diverges, trial 2 is an outlier
+        for trials in runner.iter_chunks(*args, **kwargs):  # one chunk of trials 0..5
+            force = trials.force.copy()
+            force[1, 300:] = np.nan
+            force[2, :, 3] *= 0.05
+            yield dataclasses.replace(
+                trials, signals={**trials.signals, "force": force},
+                failed=np.arange(trials.ntrial) == 1, failures={1: "trial 1: diverged (test)"})
 
-    monkeypatch.setattr(engine, "run", run_with_a_failure)
+    monkeypatch.setattr(engine, "iter_chunks", chunks_with_a_failure)
     out = tmp_path / "b"
     code = cli.main(["batch", "--trials", "6", "--out", str(out), *CONFIG,
                      "--set", "analysis.drop_outliers=true"])

@@ -122,12 +122,13 @@ def test_out_holding_another_run_is_refused_and_overwrite_replaces_only_run_file
     capsys.readouterr()
     assert cli.main(argv) == cli.EXIT_BAD_INPUT
     err = one_line_error(capsys, "batch")
-    assert (f"--out {out}: holds an earlier run's files (trials.npz, run.json, summary.json, "
-            "recording.rrd); choose another directory or give --overwrite") in err
+    assert (f"--out {out}: holds an earlier run's files (trials.zarr, run.json, summary.json, "
+            "recording.rrd); choose another directory or give --overwrite to replace them, "
+            "--resume to continue") in err
     assert json.loads((out / "run.json").read_text())["run_id"] == first  # untouched
     assert cli.main([*argv, "--overwrite"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "run.json", "summary.json",
-                                                     "trials.npz"]
+                                                     "trials.zarr"]
     assert json.loads((out / "run.json").read_text())["run_id"] != first
 
 
@@ -156,11 +157,12 @@ def test_progress_counts_writing_and_analysis(tmp_path, monkeypatch):
             self.seen.append(self.done)
 
     monkeypatch.setattr(cli.runs, "Progress", Spy)
-    assert cli.main(["batch", "--trials", "3", "--out", str(tmp_path / "p"), *SHORT]) == 0
+    assert cli.main(["batch", "--trials", "3", "--chunk", "1", "--out", str(tmp_path / "p"),
+                     *SHORT]) == 0
     (bar,) = bars
     simulated = 3 * 201  # trials x samples
     assert bar.seen[-1] == bar.total > 2 * simulated
-    assert any(simulated < done < bar.total for done in bar.seen)  # trials.npz written
+    assert any(simulated < done < bar.total for done in bar.seen)  # the summary's chunks
 
 
 def _python(code: str, tmp_path) -> subprocess.CompletedProcess:
@@ -197,11 +199,12 @@ def test_sigterm_removes_temporary_files_and_exits_143(tmp_path, monkeypatch, ca
     monkeypatch.setattr(np, "savez", killed)
     previous = entry.handle_sigterm()
     try:
-        code = cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "t"), *SHORT])
+        code = cli.main(["batch", "--trials", "2", "--format", "npz", "--out",
+                         str(tmp_path / "t"), *SHORT])
     finally:
         signal.signal(signal.SIGTERM, previous)
     assert code == 143
     assert capsys.readouterr().err.strip() == (
         "ipms-mj batch: terminated (SIGTERM); files already written are complete, none is "
-        "half-written (a sweep resumes with --resume)")
+        "half-written (a sweep or a batch resumes with --resume)")
     assert list((tmp_path / "t").iterdir()) == []  # no trials.npz, no hidden .tmp file

@@ -29,7 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def batch_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("batch")
-    assert cli.main(["batch", "--trials", "6", "--seed", "5", "--out", str(out), *CONFIG]) == 0
+    assert cli.main(["batch", "--trials", "6", "--seed", "5", "--format", "npz", "--out",
+                     str(out), *CONFIG]) == 0  # trials.npz: the file these tests analyse
     return out
 
 
@@ -183,6 +184,18 @@ def test_export_then_analyze_gives_the_same_summary(capsys, tmp_path, batch_dir,
         capsys, tmp_path, batch_dir / "trials.npz")[0]
 
 
+def test_export_and_plot_read_a_chunked_store_like_its_npz(capsys, tmp_path, batch_dir):
+    store_dir = tmp_path / "zarr"
+    assert cli.main(["batch", "--trials", "6", "--seed", "5", "--chunk", "4", "--out",
+                     str(store_dir), *CONFIG]) == 0  # the same trials, into trials.zarr
+    capsys.readouterr()
+    csv = tmp_path / "from_store.csv"
+    assert run(capsys, "export", store_dir, "--to", "csv", "--out", csv)[0] == 0
+    assert analyze_json(capsys, tmp_path, csv)[0] == analyze_json(
+        capsys, tmp_path, batch_dir / "trials.npz")[0]
+    assert run(capsys, "plot", store_dir)[0] == 0 and (store_dir / "batch.png").is_file()
+
+
 def test_export_signals(capsys, tmp_path, batch_dir, batch):
     csv = tmp_path / "two.csv"
     assert run(capsys, "export", batch_dir, "--to", "csv", "--out", csv, "--signals",
@@ -220,7 +233,7 @@ def test_export_leaves_failed_trials_out_of_the_csv_and_marks_them_in_the_mat(
 EXPORT_BAD = {
     "no directory": (lambda d, t: [t / "none", "--to", "csv"],
                      "{t}/none: not a directory (expected a run directory"),
-    "no trials": (lambda d, t: [t, "--to", "csv"], "{t}: no trials.npz"),
+    "no trials": (lambda d, t: [t, "--to", "csv"], "{t}: no trials.zarr or trials.npz"),
     "extension": (lambda d, t: [d, "--to", "mat", "--out", t / "x.csv"],
                   "--out {t}/x.csv: must end in .mat"),
     "out directory": (lambda d, t: [d, "--to", "csv", "--out", t / "no" / "x.csv"],

@@ -115,9 +115,10 @@ def test_api_example_runs_and_equals_the_cli(tmp_path, monkeypatch, capsys):
     # The page says the arrays equal the CLI's: check it on the command it names.
     command = re.search(r"This is `ipms-mj (batch .*?)` without", text, re.S).group(1)
     assert cli.main([*shlex.split(command), "--out", "cli"]) == 0
-    with np.load("trials.npz") as api, np.load("cli/trials.npz") as run:
+    run = ipms_mj.load_trials("cli")  # the batch's trials.zarr
+    with np.load("trials.npz") as api:
         for name in ("force", "measured", "u", "shares"):
-            np.testing.assert_array_equal(api[name], run[name])
+            np.testing.assert_array_equal(api[name], getattr(run, name))
 
 
 def test_public_names_resolve_and_import_is_light():

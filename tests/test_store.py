@@ -78,7 +78,7 @@ def test_signals_and_dtype_choose_what_is_stored(tmp_path, capsys):
     (["--format", "npz", "--dtype", "float32"], "--dtype: only with --format zarr"),
     (["--format", "npz", "--resume"], "--resume: only with --format zarr"),
     (["--resume"], "--resume: "),  # nothing to resume
-    (["--trials", "10000000"], "--trials 10000000: needs about"),
+    (["--trials", "10000000"], "--trials 10000000: needs "),  # disk or memory
     (["--scheduler", "nonsense"], "--scheduler nonsense: cannot connect"),
     (["--format", "npz", "--trials", "200000", "--set", "trial.duration_s=23",
       "analysis.steady_s=[16,23]"], "of memory"),
@@ -115,9 +115,9 @@ def _counting_run(monkeypatch):
 
     def counted(*args, **kwargs):
         calls.append(kwargs["first_trial"])
-        return runner.run(*args, **kwargs)
+        return runner.iter_chunks(*args, **kwargs)
 
-    monkeypatch.setattr(engine, "run", counted)
+    monkeypatch.setattr(engine, "iter_chunks", counted)
     return calls
 
 

@@ -3,6 +3,7 @@ nothing; the CLI's --scheduler; compare with a client."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 
@@ -65,8 +66,10 @@ def test_cli_batch_on_a_scheduler_equals_in_process(tmp_path, client):
         assert cli.main(["batch", "--trials", "5", "--chunk", "2", "--out",
                          str(tmp_path / name), *where, *ARGS]) == 0
     assert_same_trials(load_trials(tmp_path / "dask"), load_trials(tmp_path / "here"))
-    assert (tmp_path / "dask" / "summary.json").read_text() == \
-        (tmp_path / "here" / "summary.json").read_text()
+    summaries = [json.loads((tmp_path / name / "summary.json").read_text())
+                 for name in ("dask", "here")]
+    assert all(summary.pop("run_id") for summary in summaries)  # each run has its own id
+    assert summaries[0] == summaries[1]
 
 
 def test_compare_with_a_client_gives_the_same_numbers(client):

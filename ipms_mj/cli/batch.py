@@ -17,6 +17,7 @@ from ipms_mj.cli.common import (
     EXIT_RUN_STOPPED,
     SUMMARY_NAME,
     InputError,
+    Progress,
     checked_rrd,
     dask_args,
     nonnegative_int,
@@ -154,7 +155,7 @@ def batch(args: argparse.Namespace) -> int:
                     dtype=args.dtype, run_id=args.run_id)
                 engine.run_to_store(zarr_store, spec, client=client, progress=progress)
                 failures, path = zarr_store.failures(), zarr_store.path
-                summarize = lambda: _streamed_summary(zarr_store, cfg)  # noqa: E731
+                summarize = lambda: _streamed_summary(zarr_store, cfg, progress)  # noqa: E731
     except (engine.DiskFull, OSError) as err:
         print(f"ipms-mj batch: stopped: {_stopped(err)}", file=sys.stderr)
         return EXIT_RUN_STOPPED
@@ -180,8 +181,22 @@ def _stopped(err: Exception) -> str:
     return f"{getattr(err, 'filename', None) or 'writing the trials'}: {err.strerror or err}"
 
 
-def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config) -> dict:
-    """summary.json of the store's trials, read one chunk at a time (memory: one chunk)."""
+def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
+                      progress: Progress) -> dict:
+    """summary.json of the store's trials, read one chunk at a time (memory: one chunk).
+
+    The bar's units after the simulation (`runinfo.WRITE_UNITS_PER_STEP`) go
+    to this pass, chunk by chunk: the store's writes ran beside the simulation.
+    """
+    per_trial = cfg.trial.nstep * runinfo.WRITE_UNITS_PER_STEP
+
+    def counted():
+        seen = 0
+        for chunk in zarr_store.iter_marked("force"):
+            yield chunk
+            before, seen = seen, seen + len(chunk[0])
+            progress(round(seen * per_trial) - round(before * per_trial))
+
     return summarize_trial_chunks(
-        zarr_store.read("t"), zarr_store.iter_marked("force"), cfg,
+        zarr_store.read("t"), counted(), cfg,
         agent_names=tuple(str(n) for n in zarr_store.read("agent_names")))

@@ -8,44 +8,44 @@ from pathlib import Path
 
 import numpy as np
 
+from ipms_mj import store
 from ipms_mj import trials as trials_mod
 from ipms_mj.cli.common import InputError
-
-TRIALS_NAME = "trials.npz"
-"""The trials file of a run directory (ipms_mj.trials)."""
 
 
 def load_run(directory: Path) -> trials_mod.Trials:
     """The trials of the run in `directory` (what ``batch`` or ``simulate --out`` wrote).
 
-    The one function through which ``export`` and ``plot`` read a run: to read
-    a chunked store too (``DIR/trials.zarr``), make it call
-    ``ipms_mj.load_trials(directory)``.
+    The one function through which ``export`` and ``plot`` read a run: its
+    ``trials.zarr`` or ``trials.npz`` (`ipms_mj.store.load_trials`).
 
     Raises:
       InputError: naming the directory, if it is not one or holds no readable run.
     """
     path = check_run_dir(directory)
     try:
-        return trials_mod.load(path)
+        return store.load_trials(path)
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
-        raise InputError(f"{path}: not a readable {TRIALS_NAME} ({err})") from None
+        raise InputError(f"{path}: not a readable run ({err})") from None
 
 
 def check_run_dir(directory: Path) -> Path:
-    """The trials file of the run directory `directory`, if there is one (quick: no reading).
+    """The trials of the run directory `directory`, if there are any (quick: no reading).
+
+    Returns:
+      ``directory/trials.zarr`` if present, else ``directory/trials.npz``.
 
     Raises:
-      InputError: naming the directory, if it is not one or holds no trials file.
+      InputError: naming the directory, if it is not one or holds no trials.
     """
     if not directory.is_dir():
         raise InputError(f"{directory}: not a directory (expected a run directory written by "
                          "ipms-mj batch or simulate)")
-    path = directory / TRIALS_NAME
-    if not path.is_file():
-        raise InputError(f"{directory}: no {TRIALS_NAME} (expected a run directory written by "
-                         "ipms-mj batch or simulate)")
-    return path
+    for name in (store.ZARR_NAME, store.NPZ_NAME):
+        if (directory / name).exists():
+            return directory / name
+    raise InputError(f"{directory}: no {store.ZARR_NAME} or {store.NPZ_NAME} (expected a run "
+                     "directory written by ipms-mj batch or simulate)")
 
 
 def agent_arrays(trials: trials_mod.Trials) -> list[str]:
