@@ -82,11 +82,13 @@ def test_ratios_and_z_scores_are_the_known_ones(rows):
     assert rmse["z"]["published"] == pytest.approx((0.217 - 0.4) / (0.5 * 0.4))
 
 
-def test_angles_are_folded_before_comparing(rows):
+def test_angles_are_folded_before_comparing_and_not_scored(rows):
     row = by_key(rows)["pca.trial_means.angle_deg.0"]
     assert row["published_simulation"] == 90.74  # as printed
     assert row["ratio"]["predicted"] == pytest.approx(89.0 / (180 - 90.74))
-    assert row["z"]["published"] == pytest.approx((180 - 90.74 - 89.0) / (0.5 * 89.0))
+    assert row["ratio"]["ideal"] == pytest.approx(1.2 * 89.0 / (180 - 90.74))
+    assert row["z"] == {"ideal": None, "apparatus": None, "published": None}
+    assert row["verdict"].startswith("not scored") and row["verdict"].endswith("#pca-angles")
 
 
 def test_verdicts_name_the_z_score_and_the_section():
@@ -111,6 +113,6 @@ def test_markdown_has_one_table_line_and_one_verdict_per_row(rows):
     table = [line for line in text.splitlines() if line.startswith("| ")]
     assert len(table) == 1 + len(rows)  # the header, then one line per row
     assert all(line.count("|") == table[0].count("|") for line in table)
-    verdicts = re.findall(r"^- .*: (matches|differs|no published)", text, flags=re.MULTILINE)
+    verdicts = re.findall(r"^- .*: (matches|differs|not scored)", text, flags=re.MULTILINE)
     assert len(verdicts) == len(rows)
     assert "| V_ORT, trial means | N^2 | 0.0026 | 0.002 | 0.004 +- 0.0004 |" in text

@@ -64,7 +64,7 @@ def _rows(nagent: int) -> tuple[Row, ...]:
             rows += [Row(".".join(("pca", *prefix, name, str(m))),
                          f"PC{m + 1} {what}, {mode}", unit, ("pca", *prefix, name, m),
                          ("pca", "trial_means", name, m),
-                         "pca-angles" if angle and prefix else anchor, angle)
+                         "pca-angles" if angle else anchor, angle)
                      for m in range(nagent)]
     for mode, text in (("across_trials", "per sample (across trials)"),
                        ("pooled", "per sample (pooled)"), ("trial_means", "trial means")):
@@ -131,19 +131,23 @@ def _z(value: float | None, center: float | None, sd: float | None) -> float | N
     return None if value is None or center is None or not sd else (value - center) / sd
 
 
-def verdict(z: float | None, anchor: str) -> str:
+def verdict(z: float | None, anchor: str, *, angle: bool = False) -> str:
     """The verdict on a published number from its z-score under the prediction.
 
     Args:
       z: (published - predicted) / predicted sampling SD for the paper's
         trials; None without a published number or a prediction.
       anchor: the section of `DOC` that explains a difference.
+      angle: a PC's angle, which is not scored (`side_by_side`).
 
     Returns:
       "matches within 2 SD (z = ...)" for abs(z) <= `Z_MATCH`, else "differs:
-      z = ..., explained in docs/reproduction.md#anchor"; "no published number
-      or prediction to compare" for None.
+      z = ..., explained in docs/reproduction.md#anchor"; for an angle, "not
+      scored: ..."; "no published number or prediction to compare" for None.
     """
+    if angle:
+        return ("not scored: the predicted PCs lie exactly along or orthogonal to span{1}, "
+                f"where the angle has no delta-method SD; see {DOC}#{anchor}")
     if z is None:
         return "no published number or prediction to compare"
     if abs(z) <= Z_MATCH:
@@ -173,7 +177,9 @@ def side_by_side(published: Mapping[str, Any], plants: Mapping[str, Mapping[str,
       plant, ``ratio`` {``predicted`` and each plant: value / published
       simulation}, ``z`` {each plant: (value - predicted) / SD for its trials;
       ``published``: (published simulation - predicted) / SD for 182 trials}
-      and ``verdict``.
+      and ``verdict``. Angles get no z-scores: the expected covariance has
+      span{1} as an eigenvector (exactly 0 and 90 deg), where the angle's
+      sampling distribution is one-sided and its delta-method SD vanishes.
     """
     rows = []
     for row in _rows(nagent):
@@ -181,8 +187,8 @@ def side_by_side(published: Mapping[str, Any], plants: Mapping[str, Mapping[str,
         exp = _get(published["experiment"], row.published)
         reference = _fold(sim) if row.angle else sim
         mean = None if predicted is None else _get(predicted, row.path)
-        own_sd = sd_at.get("published", {}) if predicted is not None else {}
-        z_pub = _z(reference, mean, _get(own_sd, row.path))
+        scored = predicted is not None and not row.angle
+        z_pub = _z(reference, mean, _get(sd_at.get("published"), row.path)) if scored else None
         entry: dict[str, Any] = {
             "key": row.key, "label": row.label, "unit": row.unit,
             "published_simulation": sim, "published_experiment": exp, "predicted": mean,
@@ -193,9 +199,10 @@ def side_by_side(published: Mapping[str, Any], plants: Mapping[str, Mapping[str,
             value = _get(summary, row.path)
             entry[name] = value
             entry["ratio"][name] = _ratio(value, reference)
-            entry["z"][name] = _z(value, mean, _get(sd_at.get(name, {}), row.path))
+            entry["z"][name] = _z(value, mean, _get(sd_at.get(name), row.path)) if scored \
+                else None
         entry["z"]["published"] = z_pub
-        entry["verdict"] = verdict(z_pub, row.anchor)
+        entry["verdict"] = verdict(z_pub, row.anchor, angle=row.angle)
         rows.append(entry)
     return rows
 
@@ -245,3 +252,4 @@ def side_by_side_markdown(rows: Sequence[Mapping[str, Any]], plants: Sequence[st
     lines += ["", "### Verdicts", ""]
     lines += [f"- {row['label']}: {row['verdict']}" for row in rows]
     return "\n".join(lines) + "\n"
+
