@@ -16,7 +16,7 @@ the allocator reuses it afterwards). JSON keys are stable:
   the simulation).
 - noise_draw_s: merely drawing the same unit normals with the same per-trial
   generators, block by block, with numpy's `Generator.standard_normal`, s
-  (the batch draws the same numbers in compiled code, `streams.step_noise`).
+  (the batch draws the same numbers in compiled code, `_native.noise.step_noise`).
 - ideal_over_noise: ideal_batch_s / noise_draw_s (target <= 3).
 - batch_cli_s, batch_cli_rrd_s: ``ipms-mj batch`` of that batch run
   in-process through `ipms_mj.cli.main` (simulation, trials.npz, run.json and
@@ -32,26 +32,34 @@ the allocator reuses it afterwards). JSON keys are stable:
   (one `Batch.step` per block of `apparatus.BLOCK_STEPS` control periods)
   with constant controls (target plus preload) and no control callback.
   Like the closed loop, it runs with MuJoCo's profiling timers off
-  (`callback.timers_off`), so that both measure the same physics.
-- apparatus_closed_over_open: their ratio (target >= 0.8), at --threads: the
-  median over paired runs (open, then closed), with _min and _max beside it,
-  because this shared virtual machine's speed drifts by +-20 % between runs.
+  (`ipms_mj._native.mjlib.timers_off`), so that both measure the same physics.
+- apparatus_closed_over_open: their ratio, at --threads: the median over
+  paired runs (open, then closed), with _min and _max beside it, because this
+  shared virtual machine's speed drifts by +-20 % between runs. Not a target:
+  with constant controls the open loop comes to rest and its solver idles.
 - apparatus_replay_over_open: a diagnostic of the same pairs: the open loop
   over the physics alone driven by the closed loop's own actuator commands
-  (replayed by a minimal control callback, same call pattern). It bounds what
-  the ratio above can reach: the solver works harder when the forces move.
-- apparatus_closed_over_replay: the closed loop over that replay (median
-  over the same pairs): the same physics with and without the controller,
-  noise and recording, so what they alone cost.
+  (replayed by `ipms_mj._native.replay.replay`, same call pattern). It bounds
+  what the ratio above can reach: the solver works harder when the forces move.
+- apparatus_closed_over_replay: the apparatus's target (>= 0.85): the closed
+  loop over that replay (median over the same pairs), the same physics with
+  and without the controller, noise and recording, so what they alone cost.
 - apparatus_timers_slowdown: the open loop with the profiling timers that
   the MuJoCo Python bindings install by default, over the same without
-  (median over the same pairs): what `callback.timers_off` saves.
-- apparatus_closed_over_open_1thread: the same ratio on one thread.
+  (median over the same pairs): what `timers_off` saves.
+- apparatus_closed_over_open_1thread, apparatus_closed_over_replay_1thread:
+  the same ratios on one thread.
 - apparatus_batch_s: one closed-loop apparatus batch of the full size
   (182 trials x 23 s), s, for the absolute figure.
 - reproduce_ideal_s, reproduce_apparatus_s: ``ipms-mj reproduce`` at the
   full size (182 trials x 23 s, paper preset), each plant's simulation and
   analyses, s (one run: it is the longest figure).
+- predict_s: `ipms_mj.theory.predict` of that batch's config (K = 182), s,
+  with the law's cached gain recursion already run (it is shared with the
+  simulation, and counted in ideal_batch_s); predict_cold_s: the same with
+  every cache cleared (the gain recursion, the config's setup and the share
+  sampler's sample).
+- predict_over_ideal_batch: predict_s / ideal_batch_s (target <= 0.05).
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
 
@@ -63,7 +71,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import io
 import json
 import platform
@@ -72,18 +79,18 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import mujoco
 import mujoco.batch
-import numba
 import numpy as np
 
-from ipms_mj import analysis, cli, laws, runner
+from ipms_mj import analysis, cli, laws, runner, theory
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
+from ipms_mj._native.mjlib import timers_off
+from ipms_mj._native.replay import replay, step_blocks
 from ipms_mj.plants import apparatus
-from ipms_mj.plants import callback as cb
 from ipms_mj.plants.ideal import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
+from ipms_mj.theory import setup, share_moments
 
 
 def _best(fn, repeat: int) -> float:
@@ -147,6 +154,18 @@ def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str
     return {"analysis_s": _best(summarize, repeat)}
 
 
+def bench_predict(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
+    """Time of `theory.predict` for the batch's config: warm caches, and all caches cleared."""
+    def cold():
+        laws.law_params.cache_clear()
+        setup.loop_setup.cache_clear()
+        share_moments._sampled.cache_clear()  # noqa: SLF001 (the bench measures the cache)
+        theory.predict(cfg, ntrial=ntrial)
+
+    return {"predict_s": _best(lambda: theory.predict(cfg, ntrial=ntrial), repeat),
+            "predict_cold_s": _best(cold, repeat)}
+
+
 def _cli(argv: list[str]) -> None:
     """`cli.main(argv)` with its output swallowed (so no progress bar is drawn either)."""
     out, err = io.StringIO(), io.StringIO()
@@ -176,7 +195,8 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     """Closed-loop apparatus throughput over open-loop Batch.step with constant controls."""
     short = config_mod.from_dict({"trial": {"duration_s": min(3.0, cfg.trial.duration_s)}}, cfg)
     model = apparatus.build(short.apparatus)
-    nsub, nstep = apparatus.substeps(short), short.trial.nstep
+    nsub = apparatus.substeps(short.trial.dt_s, short.apparatus.timestep_s)
+    nstep = short.trial.nstep
     physics_steps = ntrial * nsub * (nstep - 1)
 
     def fresh_batch() -> mujoco.batch.Batch:
@@ -188,22 +208,21 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     def open_loop(timers: bool = False):
         batch = fresh_batch()
         batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
-        with contextlib.nullcontext() if timers else cb.timers_off():
-            _step_blocks(batch, nstep, nsub)
+        with contextlib.nullcontext() if timers else timers_off():
+            step_blocks(batch, nstep, nsub, apparatus.BLOCK_STEPS)
 
     def closed_loop():
         return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
                           threads=threads)
 
     closed = closed_loop()
-    commands = np.ascontiguousarray(closed.actuator_force.transpose(1, 0, 2))
-    commands += short.apparatus.preload_n
+    commands = closed.actuator_force + short.apparatus.preload_n  # (ntrial, nstep, 4) ctrl
 
-    def replay():
+    def replayed():
         batch = fresh_batch()
         qpos = batch.bind("qpos")
         qpos[:, :] = closed.qpos[:, 0]  # the closed loop's start (fingers at the preload)
-        _replay(batch, commands, nsub)
+        replay(batch, commands, nsub, apparatus.BLOCK_STEPS)
         return qpos
 
     def timed(fn: Callable[[], object]) -> float:
@@ -215,9 +234,9 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     # timers), so that each pair sees the same state of this shared machine;
     # the figures are medians over pairs.
     open_loop()
-    if not np.array_equal(replay(), closed.qpos[:, -1]):
+    if not np.array_equal(replayed(), closed.qpos[:, -1]):
         raise RuntimeError("the replayed commands did not reproduce the closed loop")
-    times = np.array([[timed(open_loop), timed(closed_loop), timed(replay),
+    times = np.array([[timed(open_loop), timed(closed_loop), timed(replayed),
                        timed(lambda: open_loop(timers=True))] for _ in range(max(repeat, 5))])
     open_s, closed_s = np.median(times[:, :2], axis=0)
     ratios = times[:, 0] / times[:, 1]
@@ -234,49 +253,6 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         runner.run(cfg, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS, threads=threads)
         out["apparatus_batch_s"] = time.perf_counter() - start
     return out
-
-
-@numba.cfunc(numba.types.void(numba.types.voidptr, numba.types.voidptr))
-def _replay_control(m, d):  # noqa: ARG001 (MuJoCo's signature)
-    """mjcb_control replaying a table of controls: userdata = [tag, table slots, row]."""
-    userdata = numba.carray(cb._f64_field(d, cb._USERDATA), cb.USERDATA_SLOTS)
-    if userdata[0] != cb.TAG:
-        return
-    # slots: table, nstep, ntrial, substeps per period, the timestep (s) as a 1-array
-    slots = numba.carray(cb._i64_ptr(np.int64(userdata[1])), 5)
-    table = numba.carray(cb._f64_ptr(slots[0]), (slots[1], slots[2], 4))
-    timestep = numba.carray(cb._f64_ptr(slots[4]), 1)[0]
-    substep = np.int64(np.round(cb._f64(d, cb._TIME) / timestep))
-    k = substep // slots[3]
-    if substep % slots[3] == 0 and k + 1 < slots[1]:
-        ctrl = numba.carray(cb._f64_field(d, cb._CTRL), 4)
-        for i in range(4):
-            ctrl[i] = table[k + 1, np.int64(userdata[2]), i]
-
-
-def _replay(batch: mujoco.batch.Batch, commands: np.ndarray, nsub: int) -> None:
-    """Step `batch` through the (nstep, ntrial, 4) actuator controls, as the closed loop does."""
-    nstep, ntrial = commands.shape[:2]
-    timestep = np.array([batch.get_model(0).opt.timestep])
-    slots = np.array([commands.ctypes.data, nstep, ntrial, nsub, timestep.ctypes.data],
-                     dtype=np.int64)
-    userdata = batch.bind("userdata")
-    userdata[:, 0], userdata[:, 1], userdata[:, 2] = cb.TAG, slots.ctypes.data, np.arange(ntrial)
-    batch.bind("ctrl")[:] = commands[0]
-    pointer = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(_replay_control.address)
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(pointer)
-    try:
-        with cb.timers_off():
-            _step_blocks(batch, nstep, nsub)
-    finally:
-        mujoco.set_mjcb_control(previous)
-
-
-def _step_blocks(batch: mujoco.batch.Batch, nstep: int, nsub: int) -> None:
-    """Step `batch` through nstep - 1 control periods, one `Batch.step` per block (as the loop)."""
-    for start in range(0, nstep - 1, apparatus.BLOCK_STEPS):
-        batch.step(nstep=nsub * (min(start + apparatus.BLOCK_STEPS, nstep - 1) - start))
 
 
 def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, float]:
@@ -297,6 +273,8 @@ def main() -> None:
                         help="20 trials x 5 s instead of 182 x 23 s (a smoke run)")
     parser.add_argument("--repeat", type=int, default=2, help="timed runs per figure")
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    parser.add_argument("--only-predict", action="store_true",
+                        help="measure only ideal_batch_s and the predict figures")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
     args = parser.parse_args()
@@ -309,14 +287,11 @@ def main() -> None:
                                   "control_rate_hz": 1000.0, "machine": platform.machine()}
     ideal = bench_ideal(cfg, ntrial, args.repeat)
     results["ideal_batch_s"] = ideal.pop("ideal_batch_s")
-    results.update(bench_analysis(cfg, ntrial, args.repeat))
-    results["analysis_over_ideal_batch"] = results["analysis_s"] / results["ideal_batch_s"]
     results.update(ideal)
-    results.update(bench_rrd(assignments, ntrial, args.repeat))
-    results.update(bench_apparatus(cfg, ntrial, args.repeat, args.threads))
-    one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
-    results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
-    results.update(bench_study(cfg, ntrial, args.threads))
+    results.update(bench_predict(cfg, ntrial, args.repeat))
+    results["predict_over_ideal_batch"] = results["predict_s"] / results["ideal_batch_s"]
+    if not args.only_predict:
+        _rest(results, cfg, assignments, ntrial, args)
     for key, value in results.items():
         print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
     if args.json:
@@ -324,6 +299,18 @@ def main() -> None:
             json.dump(results, handle, indent=2)
             handle.write("\n")
 
+
+def _rest(results: dict, cfg: config_mod.Config, assignments: list[str], ntrial: int,
+          args: argparse.Namespace) -> None:
+    """Every figure after the ideal batch's and predict's."""
+    results.update(bench_analysis(cfg, ntrial, args.repeat))
+    results["analysis_over_ideal_batch"] = results["analysis_s"] / results["ideal_batch_s"]
+    results.update(bench_rrd(assignments, ntrial, args.repeat))
+    results.update(bench_apparatus(cfg, ntrial, args.repeat, args.threads))
+    one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
+    results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
+    results["apparatus_closed_over_replay_1thread"] = one["apparatus_closed_over_replay"]
+    results.update(bench_study(cfg, ntrial, args.threads))
 
 if __name__ == "__main__":
     main()

@@ -39,3 +39,10 @@ def test_only_the_cli_prints():
     users = _importing(r"^\s*print\(")
     cli = ("ipms_mj/cli/", "ipms_mj/entry.py")  # entry.py: the console script's light start
     assert users and all(u.startswith(cli) for u in users), users
+
+
+def test_only_the_plants_and_the_streams_reach_into_the_compiled_layer():
+    users = _importing(r"^\s*(import|from)\s+ipms_mj\._native")
+    outside = {u for u in users if not u.startswith(("ipms_mj/_native/", "ipms_mj/plants/"))}
+    assert outside == {"ipms_mj/streams.py"}, outside
+

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 
@@ -19,6 +21,9 @@ from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit 
 from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
+
+if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
+    from ipms_mj.record import LiveView
 
 EXIT_BAD_INPUT = 2
 
@@ -177,6 +182,17 @@ def checked_rrd(path: Path) -> Path:
         raise InputError(f"--rrd: {err}") from None
 
 
+@contextlib.contextmanager
+def live_warning() -> Iterator[None]:
+    """Around a recording: a live viewer that lost data is a warning line, not an error."""
+    from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
+
+    try:
+        yield
+    except record.LiveStreamError as err:  # raised once the file is complete
+        print(f"warning: {err}; the file is complete", file=sys.stderr)
+
+
 def apparatus_model(config: config_mod.Config) -> mujoco.MjModel:
     """The model the apparatus plant simulates for `config`, for the 3D part of a recording."""
     return apparatus.build(config.apparatus)
@@ -194,14 +210,18 @@ def scene(trials: Trials, config: config_mod.Config) -> dict:
 
 
 def write_recording(path: Path, trials: Trials, config: config_mod.Config,
-            trial_ids: Sequence[int], *, run_id: str | None = None) -> None:
+            trial_ids: Sequence[int], *, run_id: str | None = None,
+            live: LiveView | None = None) -> None:
     """Write the recording of `trial_ids` (values of `Trials.trial_index`) to `path`.
 
     `run_id` becomes the recording's id and its ``ipms_mj`` ``run_id`` property.
+    With a `live` view (`live_view`) the recording is streamed to it as well.
     """
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
 
-    record.record_trials(path, trials, trial_ids=trial_ids, recording_id=run_id,
-                         display_rate_hz=config.recording.display_rate_hz,
-                         steady_window_s=config.analysis.steady_s, **scene(trials, config))
+    with live_warning():
+        record.record_trials(path, trials, trial_ids=trial_ids, recording_id=run_id,
+                             display_rate_hz=config.recording.display_rate_hz,
+                             steady_window_s=config.analysis.steady_s,
+                             live=live, **scene(trials, config))
     print(f"recording of trial(s) {list(trial_ids)} -> {path}")

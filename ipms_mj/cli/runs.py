@@ -25,6 +25,7 @@ from ipms_mj.cli.common import (
     run_args,
     write_recording,
 )
+from ipms_mj.cli.live import live_args, live_view, serve_live
 from ipms_mj.compare.checks import check_analysis_settings
 from ipms_mj.runner import Plant, run
 from ipms_mj.trials import Trials
@@ -40,6 +41,7 @@ def simulate_parser(sub: argparse._SubParsersAction) -> None:
     rrd.add_argument("--rrd", type=Path, metavar="PATH",
                      help=f"write the recording to PATH instead (default: DIR/{RECORDING_NAME})")
     rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    live_args(sim)
     run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
     outdir.add_overwrite(sim)
 
@@ -59,6 +61,7 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
                        help="also write a Rerun recording of some trials to PATH")
     batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
                        help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
+    live_args(batch)
     run_args(batch, default_out="runs/batch")
     outdir.add_overwrite(batch)
 
@@ -149,12 +152,15 @@ def simulate(args: argparse.Namespace) -> int:
     check_analysis_settings(cfg)  # summary.json is written after the simulation
     out = runinfo.start(args)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    live = live_view(args, rrd)
     trials, wall_s, progress = _run(cfg, args, 1, 1)
     _write_run(out, trials, cfg, args, wall_s, progress=progress)
     write_summary(out, trials, cfg, command="simulate", run_id=args.run_id)
     if rrd is not None:
-        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()), run_id=args.run_id)
+        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()),
+                        run_id=args.run_id, live=live)
     progress.finish()
+    serve_live(live, args)
     return _exit_status(trials)
 
 
@@ -165,10 +171,12 @@ def batch(args: argparse.Namespace) -> int:
     rrd_ids = _rrd_trial_ids(args)
     out = runinfo.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
+    live = live_view(args, rrd)
     trials, wall_s, progress = _run(cfg, args, args.trials, args.chunk)
     _write_run(out, trials, cfg, args, wall_s, progress=progress)
     write_summary(out, trials, cfg, run_id=args.run_id)
     if rrd is not None:
-        write_recording(rrd, trials, cfg, rrd_ids, run_id=args.run_id)
+        write_recording(rrd, trials, cfg, rrd_ids, run_id=args.run_id, live=live)
     progress.finish()
+    serve_live(live, args)
     return _exit_status(trials)
