@@ -77,7 +77,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "reproduce", help="the published simulation study, on both plants",
         description="Simulate the study's trials with per-trial sampled shares on the ideal "
                     f"plant and on the apparatus (FIXED); write DIR/{REPRODUCE_JSON} and "
-                    f"DIR/{REPRODUCE_MD} with its three tables (RMSE, PCA, UCM).")
+                    f"DIR/{REPRODUCE_MD}: the paper's numbers side by side with the exact "
+                    "prediction and both plants (docs/reproduction.md), and the study's three "
+                    "tables (RMSE, PCA, UCM).")
     _study_args(rep, trials=182, out="runs/reproduce")
 
 

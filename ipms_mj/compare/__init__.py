@@ -16,6 +16,8 @@ Modules, one job each:
 - `sweep_files`: a sweep's point records, ``sweep.json``/``sweep.csv``, resuming.
 - `sweeps`: `sweep`, `SweepResult`, `sweep_units`.
 - `study`: `reproduce`, `study_tables`, `reproduce_markdown`.
+- `side_by_side`: the paper side by side, rows, ratios, z-scores, verdicts, markdown.
+- `paper_entries`: reproduce.json's ``published``, ``predicted`` and plant keys, and the rows.
 """
 
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials

@@ -10,6 +10,8 @@ from ipms_mj.apparatus_params import Condition
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
+from ipms_mj.compare.paper_entries import Predictions, paper_entries
+from ipms_mj.compare.side_by_side import side_by_side_markdown
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.runner import run
 
@@ -54,7 +56,8 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
     """Re-run the published simulation study on both plants and return its tables.
 
     One plant at a time (its batch is dropped once summarised, so memory
-    holds one batch): `summarize_trials`, then `study_tables`.
+    holds one batch): `summarize_trials`, then `study_tables`; then the paper
+    side by side with the exact prediction (`paper_entries`).
 
     Args:
       config: the study's configuration (the ``paper`` preset): apparatus
@@ -67,7 +70,9 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
     Returns:
       JSON-ready ``{"n_trials", "seed", "config", "plants": {"ideal": tables,
       "apparatus": tables}, "wall_s": {"ideal", "apparatus"}}`` (`study_tables`;
-      wall_s: each plant's simulation and analysis, s).
+      wall_s: each plant's simulation and analysis, s) and `paper_entries`'
+      ``published``, ``predicted``, ``ideal``, ``apparatus`` (summary schema)
+      and ``side_by_side`` (the rows).
 
     Raises:
       ConfigError: before any work, if `config` is not the study's design or cannot run.
@@ -75,16 +80,19 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
     """
     _check_study(config)
     check_config(config, ntrial=ntrial)
-    plants, wall_s = {}, {}
+    predictions = Predictions(config)
+    predictions(ntrial)  # a config the prediction cannot take fails before any simulation
+    plants, wall_s, summaries = {}, {}, {}
     for plant in PLANTS:
         start = time.perf_counter()
         trials = run(config, ntrial=ntrial, seed=seed, plant=plant, threads=threads,
                      progress=progress)
-        plants[plant.value] = study_tables(summarize_trials(trials, config))
+        summaries[plant.value] = summarize_trials(trials, config)
+        plants[plant.value] = study_tables(summaries[plant.value])
         del trials  # free this batch before the next plant allocates its own
         wall_s[plant.value] = time.perf_counter() - start
     return {"n_trials": ntrial, "seed": seed, "config": config.to_dict(), "plants": plants,
-            "wall_s": wall_s}
+            "wall_s": wall_s, **paper_entries(predictions, summaries, ntrial=ntrial)}
 
 
 def _fmt(value: float | None, spec: str) -> str:
@@ -93,7 +101,11 @@ def _fmt(value: float | None, spec: str) -> str:
 
 
 def reproduce_markdown(result: Mapping[str, Any]) -> str:
-    """``reproduce.md``: the study's RMSE, PCA and UCM tables, one column group per plant."""
+    """``reproduce.md``: the paper side by side, then each plant's RMSE, PCA and UCM tables.
+
+    The side-by-side section is `side_by_side_markdown`; the tables have one
+    column group per plant.
+    """
     plants = result["plants"]
     names = list(plants)
     analysis = result["config"]["analysis"]
@@ -106,6 +118,9 @@ def reproduce_markdown(result: Mapping[str, Any]) -> str:
         left = plants[name][FAILED_KEY] + plants[name]["outliers_dropped"]
         if left:
             lines += [f"{name}: trials left out (failed or outliers): {left}", ""]
+    lines += side_by_side_markdown(result["side_by_side"], names,
+                                   n_trials=result["n_trials"]).splitlines()
+    lines += ["", "## Each plant's numbers", ""]
     lines += ["## Table 1. Steady-state RMSE of the team output", "",
               "| plant | trials analysed | team output | RMSE (N), mean +- SE |",
               "|---|---:|---|---:|"]
