@@ -121,6 +121,15 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     else:
         raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected "
                             f"{', '.join(SUFFIXES)}")
+    return select_fingers(data, fingers, path=path)
+
+
+def select_fingers(data: ForceData, fingers: Sequence[str] | None, *, path: Path) -> ForceData:
+    """`data` restricted to `fingers` (names, in this order); None keeps every finger.
+
+    Raises:
+      AnalysisError: naming `path`, for a finger the data does not have.
+    """
     if fingers is None:
         return data
     check_fingers(path, fingers, data.agent_names)
