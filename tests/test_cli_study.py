@@ -114,3 +114,13 @@ def test_resume_of_another_sweep_is_a_one_line_error(tmp_path, capsys):
     assert code == cli.EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip()
     assert err.startswith("ipms-mj sweep: error: --resume:") and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", [["compare"], ["reproduce"], ["sweep", "consensus.eta=6,7"]])
+def test_more_trials_than_memory_holds_is_one_line_before_work(tmp_path, capsys, command):
+    # 10^7 trials x 23 s of both plants in memory: hundreds of TB, far beyond any machine.
+    code = cli.main([*command, "--trials", "10000000", "--out", str(tmp_path / "o")])
+    assert code == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "--trials 10000000: needs about" in err and "run fewer trials" in err

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
-from ipms_mj import engine
+from ipms_mj import engine, store
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli import outdir
 from ipms_mj.cli.common import (
@@ -157,6 +157,7 @@ def run_compare(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = outdir.claim(args)
+    _check_memory(cfg, args.trials, out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     live = live_view(args, rrd)
     progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
@@ -172,6 +173,18 @@ def run_compare(args: argparse.Namespace) -> int:
     serve_live(live, args)
     return _failed_status({plant: getattr(cmp, plant).failures
                            for plant in ("ideal", "apparatus")})
+
+
+def _check_memory(cfg: config_mod.Config, ntrial: int, out: Path) -> None:
+    """Refuse, in one line, a study whose batches (both plants, in memory) cannot fit."""
+    specs = [store.plant_signals(cfg, plant) for plant in compare_mod.PLANTS]
+    needs = store.in_memory_needs(specs, nstep=cfg.trial.nstep, nagent=cfg.nagent,
+                                  ntrial=ntrial)
+    try:
+        store.check_fits(needs, out, what=f"--trials {ntrial}",
+                         memory_hint="run fewer trials (both plants' batches stay in memory)")
+    except ValueError as err:
+        raise InputError(str(err)) from None
 
 
 def _failed_status(failures: dict[str, dict[int, str]]) -> int:
@@ -190,8 +203,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     """Run ``sweep``."""
     cfg = resolve_config(args)
     grid = parse_grid(args.grid)
-    compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked first
+    points = compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked
     out = outdir.claim(args)
+    _check_memory(max(points, key=lambda p: p.config.trial.nstep).config, args.trials, out)
     progress = Progress(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:
@@ -213,6 +227,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = outdir.claim(args)
+    _check_memory(cfg, args.trials, out)
     progress = Progress(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                         f"reproduce x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:

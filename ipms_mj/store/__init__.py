@@ -9,11 +9,11 @@ Modules, one job each:
 - `reader`: `load_trials` (either format), `load_forces` (for ``analyze``).
 """
 
-from ipms_mj.store.budget import Needs, check_fits, estimate
+from ipms_mj.store.budget import Needs, check_fits, estimate, in_memory_needs
 from ipms_mj.store.layout import DTYPES, SignalSpec, choose_signals, plant_signals
 from ipms_mj.store.reader import NPZ_NAME, ZARR_NAME, load_forces, load_trials, open_store
 from ipms_mj.store.zarrstore import StoreMismatch, TrialStore, run_attrs
 
 __all__ = ["DTYPES", "NPZ_NAME", "ZARR_NAME", "Needs", "SignalSpec", "StoreMismatch",
-           "TrialStore", "check_fits", "choose_signals", "estimate", "load_forces",
-           "load_trials", "open_store", "plant_signals", "run_attrs"]
+           "TrialStore", "check_fits", "choose_signals", "estimate", "in_memory_needs",
+           "load_forces", "load_trials", "open_store", "plant_signals", "run_attrs"]

@@ -5,9 +5,11 @@ Estimates, in bytes, from the layout (`layout.SignalSpec`), never from a trial r
 - simulating a chunk holds every array the plant returns for its trials
   (float64), and writing it one more cast and compressed copy of the largest
   stored signal: ``chunk * nstep * 8 * (all values + 2 * largest)``, per worker;
-- ``--format npz`` holds every trial of the run at once, as today;
-- summary.json is computed from the forces of all trials loaded at once
-  (`batch_summary.summarize_trials`): `SUMMARY_MEMORY_FACTOR` times their bytes;
+- ``--format npz`` (and ``compare``, ``sweep``, ``reproduce``, whose runs stay
+  in memory) holds every trial of the run at once;
+- summary.json of trials in memory (`batch_summary.summarize_trials`) needs
+  `SUMMARY_MEMORY_FACTOR` times their forces' bytes; that of a ``trials.zarr``
+  streams over its chunks (`batch_summary.summarize_trial_chunks`), one at a time;
 - the disk holds the stored signals uncompressed at most (compression only
   shrinks them), so the disk figure is an upper bound.
 """
@@ -28,7 +30,7 @@ SUMMARY_MEMORY_FACTOR = 3.5
 
 Measured on this machine with `batch_summary.summarize_with` on 60 and 180
 trials x 23 s: 3.2 and 2.7 (the forces plus the analyses' filtered copies and
-windows); 3.5 leaves room. Goes away with a summary that streams over chunks.
+windows); 3.5 leaves room. Not needed when the summary streams over chunks.
 """
 
 
@@ -87,23 +89,25 @@ def available_memory_bytes() -> int | None:
     return None
 
 
-def check_fits(needs: Needs, out_dir: Path, *, what: str) -> None:
+def check_fits(needs: Needs, out_dir: Path, *, what: str,
+               memory_hint: str = "run fewer trials or a smaller --chunk") -> None:
     """Refuse a run that cannot fit.
 
     Args:
       needs: its `estimate`.
       out_dir: where the trials file goes (an existing directory).
       what: the run, for the message (e.g. "--trials 10000000").
+      memory_hint: what the message suggests when memory is short.
 
     Raises:
       ValueError: one line: which of memory or disk, how much is needed and free.
     """
     memory = available_memory_bytes()
     if memory is not None and needs.memory_bytes > memory:
-        raise ValueError(f"{what}: needs about {_size(needs.memory_bytes)} of memory "
-                         f"({_size(needs.summary_bytes)} of it for summary.json, which loads "
-                         f"every trial's forces), {_size(memory)} available; run fewer trials "
-                         "or a smaller --chunk")
+        part = (f" ({_size(needs.summary_bytes)} of it for summary.json, which loads every "
+                "trial's forces)" if needs.summary_bytes else "")
+        raise ValueError(f"{what}: needs about {_size(needs.memory_bytes)} of memory{part}, "
+                         f"{_size(memory)} available; {memory_hint}")
     free = shutil.disk_usage(out_dir).free
     if needs.disk_bytes > free:
         raise ValueError(f"{what}: needs up to {_size(needs.disk_bytes)} of disk in {out_dir}, "
@@ -116,3 +120,16 @@ def _size(nbytes: float) -> str:
     while nbytes >= 1000 and k < len(units) - 1:
         nbytes, k = nbytes / 1000, k + 1
     return f"{nbytes:.3g} {units[k]}"
+
+
+def in_memory_needs(specs_by_plant: Sequence[Mapping[str, SignalSpec]], *, nstep: int,
+                    nagent: int, ntrial: int) -> Needs:
+    """What runs kept in memory need (``compare``, ``sweep``, ``reproduce``): no disk.
+
+    An upper bound: every plant's `ntrial` trials at once, each with its
+    in-memory summary, as if no plant's batch were freed before the next.
+    """
+    total = [estimate(specs, tuple(specs), nstep=nstep, nagent=nagent, ntrial=ntrial,
+                      chunk_size=ntrial, dtype="float64", npz=True) for specs in specs_by_plant]
+    return Needs(memory_bytes=sum(n.memory_bytes for n in total), disk_bytes=0,
+                 summary_bytes=sum(n.summary_bytes for n in total))
