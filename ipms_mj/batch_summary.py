@@ -54,6 +54,15 @@ def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *
                      **_settings(t, settings, target_force_n, agent_names, jacobian))
 
 
+def summarize_chunks_with(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.ndarray]],
+                          settings: AnalysisConfig, *, target_force_n: float,
+                          agent_names: Sequence[str],
+                          jacobian: np.ndarray | None = None) -> dict:
+    """`summarize_with` over (trial_ids, force (k, nstep, nagent) N) chunks, one at a time."""
+    return summarize_chunks(t, chunks,
+                            **_settings(t, settings, target_force_n, agent_names, jacobian))
+
+
 def summarize_trial_chunks(t: np.ndarray,
                            chunks: Iterable[tuple[Sequence[int], np.ndarray, np.ndarray]],
                            config: Config, *, agent_names: Sequence[str],

@@ -179,3 +179,26 @@ def test_chunk_iterators_mark_or_leave_out_the_failed_trials(tmp_path):
     assert [len(ids) for ids, _ in st.iter_chunks()] == [0, 0]
     assert set(st.failures()) == {0, 1, 2}
     assert "state became NaN or inf" in st.failures()[2]
+
+
+def test_analyze_streams_a_store_to_the_numbers_of_its_npz_and_of_summary_json(tmp_path, capsys):
+    # The same 7 trials in chunks of 3 (trials.zarr) and as one trials.npz; analyze streams
+    # the store chunk by chunk and must give the npz's numbers, and batch's own summary.json.
+    assert batch(tmp_path / "z", "--trials", "7", "--chunk", "3", "--seed", "2") == 0
+    assert batch(tmp_path / "n", "--trials", "7", "--format", "npz", "--seed", "2") == 0
+    windows = ["--window-steady", "0.3", "0.5", "--window-transient", "0.1", "0.3",
+               "--fingers", "b_middle,a_index,a_middle"]  # a subset, reordered
+    got = {}
+    for name, path in (("z", tmp_path / "z"), ("n", tmp_path / "n" / "trials.npz")):
+        assert cli.main(["analyze", str(path), *windows, "--json",
+                         str(tmp_path / f"{name}.json")]) == 0
+        got[name] = json.loads((tmp_path / f"{name}.json").read_text())
+        got[name].pop("input")
+    assert got["z"] == got["n"]  # trial by trial sums: the chunking changes no bit
+    capsys.readouterr()
+    assert cli.main(["analyze", str(tmp_path / "z"), "--window-steady", "0.3", "0.5",
+                     "--window-transient", "0.1", "0.3", "--no-filter", "--json",
+                     str(tmp_path / "all.json")]) == 0  # the batch's analysis settings
+    summary = json.loads((tmp_path / "z" / "summary.json").read_text())
+    mine = json.loads((tmp_path / "all.json").read_text())
+    assert mine["ucm"] == summary["ucm"] and mine["pca"] == summary["pca"]

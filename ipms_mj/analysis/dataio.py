@@ -27,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +83,10 @@ class ForceData:
     def fs_hz(self) -> float:
         """Sampling rate, Hz."""
         return float((len(self.t) - 1) / (self.t[-1] - self.t[0]))
+
+    def chunks(self) -> Iterator[tuple[tuple[int, ...], np.ndarray]]:
+        """The trials as one chunk, (trial_ids, force): what `summarize_chunks` reads."""
+        yield self.trial_ids, self.force
 
 
 def load_forces(path: str | os.PathLike[str], *, signal: str = "force",

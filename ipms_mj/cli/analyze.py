@@ -16,7 +16,7 @@ from ipms_mj import analysis, store
 from ipms_mj import config as config_mod
 from ipms_mj.analysis import TeamOutput
 from ipms_mj.atomic import write_json
-from ipms_mj.batch_summary import STEP_WINDOW_S, summarize_with
+from ipms_mj.batch_summary import STEP_WINDOW_S, summarize_chunks_with
 from ipms_mj.cli.common import InputError, nonnegative_float, positive_float
 
 ANALYSIS_DEFAULTS = config_mod.AnalysisConfig()
@@ -223,8 +223,9 @@ def analyze(args: argparse.Namespace) -> int:
                                    transient_s=tuple(args.window_transient),
                                    filter_hz=args.filter_hz, drop_outliers=args.drop_outliers,
                                    team_output=TeamOutput(args.team_output))
-    summary = summarize_with(data.t, data.force, settings, target_force_n=target,
-                       trial_ids=data.trial_ids, agent_names=data.agent_names, jacobian=jacobian)
+    # A trials.zarr streams chunk by chunk (memory: one chunk); a file is one chunk.
+    summary = summarize_chunks_with(data.t, data.chunks(), settings, target_force_n=target,
+                                    agent_names=data.agent_names, jacobian=jacobian)
     summary[INPUT_KEY] = {"path": str(args.path), "signal": args.signal,
                           "step_time_s": args.step_time or 0.0,
                           "trial_labels": None if data.trial_labels is None

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ipms_mj import analysis
 from ipms_mj import trials as trials_mod
-from ipms_mj.analysis.dataio import ForceData, select_fingers
+from ipms_mj.analysis.csvdata import check_fingers
+from ipms_mj.analysis.dataio import ForceData
 from ipms_mj.store.zarrstore import TrialStore
 from ipms_mj.trials import Trials
 
@@ -64,9 +66,48 @@ def load_trials(path: str | os.PathLike[str]) -> Trials:
     return trials_mod.load(path)
 
 
+@dataclasses.dataclass(frozen=True)
+class StoredForces:
+    """A ``trials.zarr``'s forces, read a chunk at a time.
+
+    `analysis.ForceData`'s fields but the array, and its `chunks`.
+
+    Attributes:
+      t: (nstep,) sample times, s.
+      agent_names: the fingers analysed, in order.
+      trial_ids: the trials that did not fail in simulation, in order.
+      target_force_n: per-finger target y_t, N.
+      source: the store and signal, for messages.
+      excluded: why trials were left out (a failed simulation).
+      trial_labels: always None (a store's trials are numbered).
+      store: the store.
+      signal: the stored signal analysed.
+      columns: the finger columns of `agent_names` in the store.
+    """
+
+    t: np.ndarray
+    agent_names: tuple[str, ...]
+    trial_ids: tuple[int, ...]
+    target_force_n: float
+    source: str
+    excluded: tuple[str, ...]
+    store: TrialStore
+    signal: str
+    columns: tuple[int, ...]
+    trial_labels: None = None
+
+    def chunks(self) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(trial_ids (k,), force (k, nstep, nagent) N) per chunk, failed trials left out."""
+        for ids, values in self.store.iter_chunks(self.signal):
+            yield ids, np.ascontiguousarray(values[:, :, list(self.columns)])
+
+
 def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
-                fingers: Sequence[str] | None = None) -> ForceData:
+                fingers: Sequence[str] | None = None) -> ForceData | StoredForces:
     """`analysis.load_forces`, and a ``trials.zarr`` (or its run directory) besides.
+
+    A store is not read here: its `StoredForces.chunks` stream it, so that
+    ``analyze`` holds one chunk at a time.
 
     Raises:
       AnalysisError: naming the file, as `analysis.load_forces` does.
@@ -76,17 +117,22 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
         return analysis.load_forces(path, signal=signal, fingers=fingers)
     try:
         store = TrialStore.open(found)
-        parts = list(store.iter_chunks(signal))
+        store.check_readable(signal)
     except ValueError as err:
         raise analysis.AnalysisError(str(err)) from None
     failures = store.failures()
-    if not any(len(ids) for ids, _ in parts):
+    failed = store.read("failed")
+    if failed.all():
         raise analysis.AnalysisError(f"{found}: every trial failed in simulation")
-    data = ForceData(t=store.read("t"), force=np.concatenate([f for _, f in parts]),
-                     agent_names=tuple(str(n) for n in store.read("agent_names")),
-                     trial_ids=tuple(int(i) for ids, _ in parts for i in ids),
-                     target_force_n=float(store.attrs["target_force_n"]),
-                     source=f"{found} [{signal}]",
-                     excluded=tuple(f"trial {k} failed in simulation: left out"
-                                    for k in sorted(failures)))
-    return select_fingers(data, fingers, path=found)
+    names = tuple(str(n) for n in store.read("agent_names"))
+    chosen = names if fingers is None else tuple(fingers)
+    if fingers is not None:
+        check_fingers(found, fingers, names)
+    return StoredForces(t=store.read("t"), agent_names=chosen,
+                        trial_ids=tuple(int(i) for i in store.read("trial_index")[~failed]),
+                        target_force_n=float(store.attrs["target_force_n"]),
+                        source=f"{found} [{signal}]",
+                        excluded=tuple(f"trial {k} failed in simulation: left out"
+                                       for k in sorted(failures)),
+                        store=store, signal=signal,
+                        columns=tuple(names.index(n) for n in chosen))

@@ -199,7 +199,7 @@ class TrialStore:
         Raises:
           ValueError: if `signal` is not stored or a chunk is not complete.
         """
-        self._check_readable(signal)
+        self.check_readable(signal)
         for index in range(self.nchunk):
             rows = slice(*self.bounds(index))
             values = self.group[signal][rows]
@@ -219,7 +219,8 @@ class TrialStore:
         for ids, values, failed in self.iter_marked(signal, dtype=dtype):
             yield (ids, values) if not failed.any() else (ids[~failed], values[~failed])
 
-    def _check_readable(self, *signals: str) -> None:
+    def check_readable(self, *signals: str) -> None:
+        """Raise ValueError, naming the store, unless `signals` are stored and complete."""
         missing = [s for s in signals if s not in self.signals]
         if missing:
             raise ValueError(f"{self.path}: stores {','.join(self.signals)}, not "
@@ -250,7 +251,7 @@ class TrialStore:
         """
         extras = [s for s in (self.signals if signals is None else signals)
                   if s not in AGENT_SIGNALS]
-        self._check_readable(*AGENT_SIGNALS, *extras)
+        self.check_readable(*AGENT_SIGNALS, *extras)
         return Trials(
             t=self.read("t"), signals={s: self.read(s) for s in AGENT_SIGNALS},
             shares=self.read("shares"), desired=self.read("desired"),
