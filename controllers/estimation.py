@@ -13,6 +13,7 @@ resulting gain sequence is applied to every agent and trial with numpy.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -82,14 +83,25 @@ def gain_sequence(
       nstep: number of steps needed.
 
     Returns:
-      The gain sequence.
+      The gain sequence (cached by these inputs: configurations that differ only
+      in the laws' other parameters, as a fit's evaluations do, share it).
     """
+    q_d, p0 = np.array(q_d, dtype=float), np.array(p0, dtype=float)
+    return _gain_sequence(float(dt_s), q_d.tobytes(), float(measurement_var), p0.tobytes(),
+                          int(nstep))
+
+
+@functools.lru_cache(maxsize=8)
+def _gain_sequence(dt_s: float, q_d: bytes, measurement_var: float, p0: bytes,
+                   nstep: int) -> GainSequence:
+    """`gain_sequence` with the (2, 2) matrices as the bytes of float64 arrays (hashable)."""
     from filterpy.kalman import KalmanFilter  # noqa: PLC0415 (0.8 s import, every CLI call)
 
     kf = KalmanFilter(dim_x=2, dim_z=1)
     kf.F, _ = discrete_plant(dt_s)
-    kf.H, kf.Q, kf.R = H.copy(), np.array(q_d, dtype=float), np.array([[measurement_var]])
-    kf.P = np.array(p0, dtype=float)
+    kf.H, kf.R = H.copy(), np.array([[measurement_var]])
+    kf.Q = np.frombuffer(q_d, dtype=np.float64).reshape(2, 2).copy()
+    kf.P = np.frombuffer(p0, dtype=np.float64).reshape(2, 2).copy()
     gains = []
     seen: set[bytes] = set()
     for _ in range(nstep):
@@ -100,4 +112,6 @@ def gain_sequence(
         kf.update(np.zeros(1))
         gains.append(kf.K[:, 0].copy())
         kf.predict()
-    return GainSequence(np.array(gains))
+    table = np.array(gains)
+    table.flags.writeable = False  # shared by every caller of the cache
+    return GainSequence(table)
