@@ -4,7 +4,9 @@ Commands: ``config show``; ``simulate`` (one trial, on the apparatus by
 default, with its summary and a Rerun recording); ``batch`` (many trials and
 their ``summary.json``; a recording with ``--rrd``); ``analyze`` (the analyses
 of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
-(the ideal plant against the apparatus, docs/compare.md).
+(the ideal plant against the apparatus, docs/compare.md); ``fit-trial`` (zeta,
+wn, eta and the shares of one trial, with the paper's Table I) and ``fit``
+(study-level parameters from the data's moments, docs/fit.md).
 
 Exit status: 0 success; 2 bad input, reported in one line before any long
 work (nothing was simulated or analysed); 3 the run finished but some trials
@@ -23,7 +25,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, runs, study
+from ipms_mj.cli import analyze, fit, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -71,12 +73,13 @@ def build_parser() -> argparse.ArgumentParser:
     runs.batch_parser(sub)
     analyze.add_parser(sub)
     study.add_parsers(sub)
+    fit.add_parsers(sub)
     return parser
 
 
 _COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
-             "reproduce": study.run_reproduce}
+             "reproduce": study.run_reproduce, "fit-trial": fit.run_fit_trial}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

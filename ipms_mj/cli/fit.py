@@ -1,0 +1,151 @@
+"""``ipms-mj fit-trial`` and ``ipms-mj fit``: the model's parameters from a lab's forces."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import types
+from pathlib import Path
+
+from ipms_mj import analysis, presets
+from ipms_mj import config as config_mod
+from ipms_mj.atomic import write_json, write_text
+from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, _check_json_out
+from ipms_mj.cli.common import (
+    InputError,
+    nonnegative_float,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+    resolve_config,
+)
+from ipms_mj.compare.published import published
+
+
+def _base_args(parser: argparse.ArgumentParser) -> None:
+    """The configuration of what is not fitted, and the fitted config written out."""
+    group = parser.add_argument_group("model (what is not fitted; applied in this order)")
+    group.add_argument("--preset", choices=list(presets.PRESETS),
+                       help=f"named parameter set (default: {presets.DEFAULT_PRESET})")
+    group.add_argument("--base", type=Path, metavar="FILE",
+                       help="TOML file of overrides (as printed by 'config show')")
+    group.add_argument("--set", dest="assignments", action="append", nargs="+", default=[],
+                       metavar="KEY=VALUE", help="override one field, e.g. --set "
+                                                 "noise.measurement_var=1.5")
+    parser.add_argument("--config", dest="config_out", type=Path, metavar="OUT.toml",
+                        help="write the fitted model as a config TOML (runs with "
+                             "'batch --config OUT.toml')")
+    parser.add_argument("--json", type=Path, metavar="OUT", help="write the results as JSON")
+
+
+def _filter_args(parser: argparse.ArgumentParser) -> None:
+    flt = parser.add_mutually_exclusive_group()
+    flt.add_argument("--filter-hz", type=positive_float, metavar="F",
+                     default=ANALYSIS_DEFAULTS.filter_hz,
+                     help="zero-phase Butterworth low-pass of data and model alike, Hz "
+                          "(default: %(default)g)")
+    flt.add_argument("--no-filter", dest="filter_hz", action="store_const", const=0.0,
+                     help="fit the forces unfiltered")
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``fit-trial`` (and ``fit``)."""
+    one = sub.add_parser(
+        "fit-trial", help="fit zeta, wn, eta and the shares to one trial (Table I)",
+        description="Fit task.zeta, task.omega_n_rad_s, consensus.eta and the N shares to one "
+                    "trial's finger forces (the noise-free run as the conditional mean), with "
+                    "standard errors, then the paper's Table I: RMSE between the trial and "
+                    "the mean of 5 simulations at the fit. docs/fit.md.")
+    one.add_argument("path", type=Path, metavar="DATA", help="a force file, as for 'analyze'")
+    one.add_argument("--trial", type=int, required=True, metavar="K",
+                     help="the trial's label in DATA (trial_index / the CSV's trial column)")
+    one.add_argument("--window", type=nonnegative_float, nargs=2, metavar=("A", "B"),
+                     help="fit (and RMSE) window, s (default: the whole trial)")
+    _filter_args(one)
+    one.add_argument("--repeats", type=positive_int, default=20,
+                     help="Table I repeats, each the mean of --per-repeat simulations "
+                          "(default: %(default)s)")
+    one.add_argument("--per-repeat", type=positive_int, default=5,
+                     help="simulations averaged per repeat (default: %(default)s, the paper's)")
+    one.add_argument("--seed", type=nonnegative_int, default=0,
+                     help="seed of the simulations (default: 0)")
+    one.add_argument("--png", type=Path, metavar="OUT.png",
+                     help="draw the trial, the fit and the simulations' band")
+    _base_args(one)
+
+
+def _base_config(args: argparse.Namespace) -> config_mod.Config:
+    return resolve_config(types.SimpleNamespace(preset=args.preset, config=args.base,
+                                                assignments=args.assignments, condition=None))
+
+
+def _check_out(path: Path | None, flag: str) -> None:
+    if path is not None and not path.parent.is_dir():
+        raise InputError(f"{flag} {path}: directory {path.parent} does not exist")
+
+
+def _say(line: str) -> None:
+    print(f"ipms-mj fit: {line}", file=sys.stderr, flush=True)
+
+
+def run_fit_trial(args: argparse.Namespace) -> int:
+    """Run ``fit-trial``: check everything, fit, print and write the results."""
+    from ipms_mj.fit import fit_trial  # noqa: PLC0415 (scipy.optimize only when fitting)
+
+    _check_json_out(args.json)
+    _check_out(args.config_out, "--config")
+    _check_out(args.png, "--png")
+    if args.repeats < 2:
+        raise InputError(f"--repeats: must be an integer >= 2 (a standard error), got "
+                         f"{args.repeats}")
+    base = _base_config(args)
+    data = analysis.load_forces(args.path)
+    if args.trial not in data.trial_ids:
+        shown = ", ".join(map(str, data.trial_ids[:10])) + (" ..." if len(data.trial_ids) > 10
+                                                            else "")
+        raise InputError(f"--trial: must be one of the trials of {args.path} ({shown}), got "
+                         f"{args.trial}")
+    row = data.trial_ids.index(args.trial)
+    fit = fit_trial(data.t, data.force[row], base, target_force_n=data.target_force_n,
+                    window_s=None if args.window is None else tuple(args.window),
+                    filter_hz=args.filter_hz, repeats=args.repeats,
+                    per_repeat=args.per_repeat, seed=args.seed, progress=_say)
+    out = {**fit.to_dict(), "trial": args.trial, "source": str(args.path),
+           "published_table1": published()["table1"]}
+    if args.json is not None:
+        write_json(args.json, out)
+    if args.config_out is not None:
+        write_text(args.config_out, fit.config.to_toml())
+    if args.png is not None:
+        from ipms_mj.fit.figures import plot_trial_fit  # noqa: PLC0415 (matplotlib is slow)
+
+        plot_trial_fit(args.png, fit, names=data.agent_names,
+                       title=f"{args.path.name}, trial {args.trial}: fit and simulations")
+    print(format_trial(out, data.agent_names))
+    for flag, path in (("json", args.json), ("config", args.config_out), ("png", args.png)):
+        if path is not None:
+            print(f"-> {path}")
+    return 0
+
+
+def format_trial(out: dict, names: tuple[str, ...]) -> str:
+    """The text report of ``fit-trial``: parameters, then Table I beside the paper's."""
+    lines = [f"trial {out['trial']} of {out['source']}: window {out['window_s'][0]:g}-"
+             f"{out['window_s'][1]:g} s, {out['nfev']} model runs",
+             f"{'parameter':22s} {'value':>10s} {'SE':>10s} {'SE if white':>12s}"]
+    for name, p in out["params"].items():
+        lines.append(f"{name:22s} {p['value']:10.4g} {p['se']:10.2g} {p['se_white']:12.2g}")
+    lines.append(f"residual RMS {out['residual_rms_n']:.3g} N; residual variance / the "
+                 f"model's noise after a fit: {out['noise_ratio']:.2f} (SEs scaled by it)")
+    t1, paper = out["table1"], out["published_table1"]
+    lines.append(f"Table I: RMSE (N) of the trial against the mean of {t1['per_repeat']} "
+                 f"simulations, mean +- SE over {t1['repeats']} repeats; the paper's beside "
+                 "(its experimental trial is not public: reference only)")
+    rows = [("team", t1["team"], paper["team"])]
+    rows += [(names[i], f, paper["fingers"][i] if i < len(paper["fingers"]) else None)
+             for i, f in enumerate(t1["fingers"])]
+    for label, ours, theirs in rows:
+        ref = "" if theirs is None else f"   paper {theirs['mean']:.2f} +- {theirs['se']:.2f}"
+        lines.append(f"  {label:12s} {ours['mean']:.3f} +- {ours['se']:.3f}{ref}")
+    return "\n".join(lines)
+
