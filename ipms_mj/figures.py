@@ -1,5 +1,8 @@
 """PNG figures of a plant comparison and of a sweep: the only module that imports matplotlib.
 
+`ipms_mj.figures_batch` (``ipms-mj plot``) draws through its `_mosaic` and
+`_save` helpers, so it needs no matplotlib import of its own.
+
 Headless: the Agg backend is selected on import. Every function draws one
 figure of `size_px` pixels (default `SIZE_PX` = 1600 x 1000 at `DPI` = 200),
 writes it atomically and returns its path. Inputs are `Trials` batches and
@@ -47,6 +50,17 @@ def _figure(size_px: tuple[int, int], nrows: int = 1, ncols: int = 1, **kwargs) 
         raise ValueError(f"size_px must be at least (100, 100) pixels, got {size_px}")
     return plt.subplots(nrows, ncols, figsize=(width / DPI, height / DPI), dpi=DPI,
                         layout="constrained", squeeze=False, **kwargs)
+
+
+def _mosaic(size_px: tuple[int, int], mosaic: list[list[str]], **kwargs) -> tuple:
+    """A figure of exactly `size_px` pixels and its axes laid out by `mosaic` (see `_figure`).
+
+    Returns:
+      The figure and a dict of its axes by mosaic label ("." leaves a cell empty).
+    """
+    fig, axes = _figure(size_px)
+    axes[0, 0].remove()
+    return fig, fig.subplot_mosaic(mosaic, empty_sentinel=".", **kwargs)
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:

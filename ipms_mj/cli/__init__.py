@@ -3,7 +3,8 @@
 Commands: ``config show``; ``simulate`` (one trial, on the apparatus by
 default, with its summary and a Rerun recording); ``batch`` (many trials and
 their ``summary.json``; a recording with ``--rrd``); ``analyze`` (the analyses
-of docs/analysis.md on a force file); ``compare``, ``sweep`` and ``reproduce``
+of docs/analysis.md on a force file); ``export`` (a run's trials as CSV or
+.mat) and ``plot`` (a PNG of a run's batch); ``compare``, ``sweep`` and ``reproduce``
 (the ideal plant against the apparatus, docs/compare.md); ``fit-trial`` (zeta,
 wn, eta and the shares of one trial, with the paper's Table I) and ``fit``
 (study-level parameters from the data's moments, docs/fit.md).
@@ -25,7 +26,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, fit, runs, study
+from ipms_mj.cli import analyze, export, fit, plot, runs, study
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -72,6 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
     runs.simulate_parser(sub)
     runs.batch_parser(sub)
     analyze.add_parser(sub)
+    export.add_parser(sub)
+    plot.add_parser(sub)
     study.add_parsers(sub)
     fit.add_parsers(sub)
     return parser
@@ -79,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 _COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
-             "reproduce": study.run_reproduce, "fit-trial": fit.run_fit_trial}
+             "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot,
+             "fit-trial": fit.run_fit_trial}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
