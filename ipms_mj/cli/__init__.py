@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
 _COMMANDS = {"simulate": runs.simulate, "batch": runs.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
              "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot,
-             "fit-trial": fit.run_fit_trial}
+             "fit-trial": fit.run_fit_trial, "fit": fit.run_fit}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -7,9 +7,12 @@ import sys
 import types
 from pathlib import Path
 
+import numpy as np
+
 from ipms_mj import analysis, presets
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import write_json, write_text
+from ipms_mj.batch_summary import STEP_WINDOW_S
 from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, _check_json_out
 from ipms_mj.cli.common import (
     InputError,
@@ -20,6 +23,7 @@ from ipms_mj.cli.common import (
     resolve_config,
 )
 from ipms_mj.compare.published import published
+from ipms_mj.fit import params as params_mod
 
 
 def _base_args(parser: argparse.ArgumentParser) -> None:
@@ -72,6 +76,34 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     one.add_argument("--png", type=Path, metavar="OUT.png",
                      help="draw the trial, the fit and the simulations' band")
     _base_args(one)
+
+    study = sub.add_parser(
+        "fit", help="fit study-level parameters to a set of trials by exact moments",
+        description="Estimate model parameters (default: " + ", ".join(params_mod.DEFAULT)
+                    + ") from a set of trials by weighted least squares on the data's "
+                    "statistics (mean step response of the team average, across-trial "
+                    "covariance per sample and of trial means, within-trial covariance) "
+                    "against the model's exact moments, with standard errors and "
+                    "identifiability flags. docs/fit.md.")
+    study.add_argument("path", type=Path, metavar="DATA", help="a force file, as for 'analyze'")
+    study.add_argument("--params", metavar="KEY,KEY,...",
+                       help="config keys to fit, from " + ", ".join(params_mod.CHOICES)
+                            + " (default: the first five)")
+    steady = ANALYSIS_DEFAULTS.steady_s
+    study.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
+                       default=steady, help="steady-state window of the covariances, s "
+                                            f"(default: {steady[0]:g} {steady[1]:g})")
+    study.add_argument("--window-step", type=nonnegative_float, nargs=2, metavar=("A", "B"),
+                       default=STEP_WINDOW_S, help="window of the mean step response, s "
+                                                   f"(default: {STEP_WINDOW_S[0]:g} "
+                                                   f"{STEP_WINDOW_S[1]:g})")
+    _filter_args(study)
+    study.add_argument("--bootstrap", type=nonnegative_int, default=0, metavar="N",
+                       help="also refit N studies simulated at the fit (parametric bootstrap "
+                            "SEs; each costs about one fit; default: 0)")
+    study.add_argument("--seed", type=nonnegative_int, default=0,
+                       help="seed of the bootstrap's studies (default: 0)")
+    _base_args(study)
 
 
 def _base_config(args: argparse.Namespace) -> config_mod.Config:
@@ -149,3 +181,71 @@ def format_trial(out: dict, names: tuple[str, ...]) -> str:
         lines.append(f"  {label:12s} {ours['mean']:.3f} +- {ours['se']:.3f}{ref}")
     return "\n".join(lines)
 
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    """Run ``fit``: check everything, fit the moments, print and write the results."""
+    from ipms_mj.fit import study  # noqa: PLC0415 (scipy.optimize only when fitting)
+
+    try:
+        import ipms_mj.theory  # noqa: F401, PLC0415 (the exact moments: branch 'predict')
+    except ImportError:
+        raise InputError("fit: needs ipms_mj.theory (the model's exact moments), which this "
+                         "installation lacks") from None
+    _check_json_out(args.json)
+    _check_out(args.config_out, "--config")
+    base = _base_config(args)
+    data = analysis.load_forces(args.path)
+    for note in data.excluded:
+        _say(f"note: {note}")
+    try:
+        params = params_mod.parse(args.params, len(data.agent_names))
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    problem, start = study.setup(
+        data.t, data.force, base, params, target_force_n=data.target_force_n,
+        step_s=tuple(args.window_step), steady_s=tuple(args.window_steady),
+        filter_hz=args.filter_hz, agent_names=data.agent_names)
+    _say(f"{len(data.trial_ids)} trials, {len(problem.data.values)} statistics, "
+         f"{len(start)} free parameters")
+    fit = study.fit_study(problem, start, progress=lambda n, cost: _say(
+        f"model evaluation {n}: cost {cost:.6g}"))
+    if args.bootstrap:
+        fit = study.bootstrap(fit, args.bootstrap, seed=args.seed, progress=lambda b: _say(
+            f"bootstrap study {b} of {args.bootstrap} refitted"))
+    out = {**fit.to_dict(), "source": str(args.path)}
+    if args.json is not None:
+        write_json(args.json, out)
+    if args.config_out is not None:
+        write_text(args.config_out, fit.config().to_toml())
+    print(format_study(out))
+    for flag, path in (("json", args.json), ("config", args.config_out)):
+        if path is not None:
+            print(f"-> {path}")
+    return 0
+
+
+def format_study(out: dict) -> str:
+    """The text report of ``fit``: parameters, then the statistics side by side."""
+    lines = [f"{out['source']}: {out['n_trials']} trials, {out['n_statistics']} statistics, "
+             f"{out['nfev']} model evaluations, weighted residual sum of squares "
+             f"{out['chi2']:.4g}",
+             f"{'parameter':24s} {'value':>11s} {'SE':>10s}"
+             + (f" {'SE (bootstrap ' + str(out['n_bootstrap']) + ')':>20s}"
+                if out["n_bootstrap"] else "") + "  identified"]
+    for key, p in out["params"].items():
+        values = np.atleast_1d(np.asarray(p["value"], dtype=float)).ravel()
+        ses = np.atleast_1d(np.asarray(p["se"], dtype=float)).ravel()
+        boots = (np.atleast_1d(np.asarray(p["se_bootstrap"], dtype=float)).ravel()
+                 if "se_bootstrap" in p else [None] * len(values))
+        for j, (v, se, bse) in enumerate(zip(values, ses, boots, strict=True)):
+            label = key if len(values) == 1 else f"{key}[{j // int(len(values) ** 0.5)},"
+            label += "" if len(values) == 1 else f"{j % int(len(values) ** 0.5)}]"
+            boot = "" if bse is None else f" {bse:20.3g}"
+            flag = ("yes" if p["identified"] else f"NO: {p['why']}") if j == 0 else ""
+            lines.append(f"{label:24s} {v:11.5g} {se:10.3g}{boot}  {flag}")
+    lines.append(f"{'statistic':32s} {'data':>11s} {'fit':>11s} {'SD':>10s} {'z':>6s}")
+    for name, s in out["statistics"].items():
+        lines.append(f"{name:32s} {s['data']:11.5g} {s['fit']:11.5g} {s['sd']:10.3g} "
+                     f"{(s['fit'] - s['data']) / s['sd']:6.2f}")
+    return "\n".join(lines)

@@ -176,8 +176,8 @@ def _shaped(param: params_mod.Param, values: np.ndarray) -> float | list:
 
 def setup(t: np.ndarray, force: np.ndarray, base: config_mod.Config,
           params: list[params_mod.Param], *, target_force_n: float | None,
-          step_s: tuple[float, float], steady_s: tuple[float, float],
-          filter_hz: float) -> tuple[Problem, np.ndarray]:
+          step_s: tuple[float, float], steady_s: tuple[float, float], filter_hz: float,
+          agent_names: tuple[str, ...] | None = None) -> tuple[Problem, np.ndarray]:
     """Check the request against the data and build the problem and its start.
 
     The start: every parameter at `base`'s value, except zeta and wn from a step
@@ -202,7 +202,8 @@ def setup(t: np.ndarray, force: np.ndarray, base: config_mod.Config,
                                      "shares.fixed set (every trial has the same shares)")
     cfg = data_config(base, t, target_force_n=target_force_n)
     layout = Layout.build(t, step_s=step_s, steady_s=steady_s,
-                          agent_names=tuple(f"f{i}" for i in range(force.shape[2])),
+                          agent_names=agent_names or tuple(f"f{i}" for i in
+                                                           range(force.shape[2])),
                           filter_hz=filter_hz)
     stats = data_statistics(layout, force)
     if keys & {"task.zeta", "task.omega_n_rad_s"}:
