@@ -188,11 +188,6 @@ def setup(t: np.ndarray, force: np.ndarray, base: config_mod.Config,
         window outside the data, a constant signal, or a parameter the
         configuration makes irrelevant (noise off, fixed shares).
     """
-    ntrial, nparam = force.shape[0], sum(p.size for p in params)
-    if ntrial < nparam + 1:
-        raise analysis.AnalysisError(
-            f"fit: {nparam} parameters need at least {nparam + 1} trials (the statistics' "
-            f"covariance from K trials has rank K - 1), got {ntrial}")
     keys = {p.key for p in params}
     if not base.noise.enabled and keys & {"noise.process_var", "noise.measurement_var"}:
         raise analysis.AnalysisError("--params: the noise variances are not identifiable with "
@@ -200,6 +195,11 @@ def setup(t: np.ndarray, force: np.ndarray, base: config_mod.Config,
     if base.shares.fixed and params_mod.COVARIANCE in keys:
         raise analysis.AnalysisError("--params: shares.covariance is not identifiable with "
                                      "shares.fixed set (every trial has the same shares)")
+    ntrial, nparam = force.shape[0], sum(p.size for p in params)
+    if ntrial < nparam + 1:
+        raise analysis.AnalysisError(
+            f"fit: {nparam} parameters need at least {nparam + 1} trials (the statistics' "
+            f"covariance from K trials has rank K - 1), got {ntrial}")
     cfg = data_config(base, t, target_force_n=target_force_n)
     layout = Layout.build(t, step_s=step_s, steady_s=steady_s,
                           agent_names=agent_names or tuple(f"f{i}" for i in
