@@ -55,6 +55,14 @@ the allocator reuses it afterwards). JSON keys are stable:
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
 
+- fit_s: ``ipms-mj fit``'s work (`ipms_mj.fit.study.setup` and `fit_study`) on an
+  ideal batch of that size (182 trials x 23 s at 1 kHz, default config) with the
+  default parameters (zeta, wn, eta, q, R), the analyses' windows and 15 Hz
+  filter, s (target <= 30 s); one run: it is long.
+- fit_bootstrap_s: one parametric-bootstrap study of that fit (simulate 182
+  trials at the fit, refit from it), s; ``--bootstrap N`` costs N times this.
+  ``--fit-only`` runs just these two.
+
 ``--quick`` runs 20 trials x 5 s (analysis windows steady 3-5 s, transient
 1-3 s) in well under a minute.
 """
@@ -291,12 +299,32 @@ def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, 
             "reproduce_apparatus_s": result["wall_s"]["apparatus"], "sweep_point_s": sweep_s}
 
 
+def bench_fit(cfg: config_mod.Config, ntrial: int) -> dict[str, float]:
+    """Wall time of a study fit with the default parameters, and of one bootstrap refit."""
+    from ipms_mj.fit import params, study  # noqa: PLC0415 (needs ipms_mj.theory)
+
+    trials = runner.run(cfg, ntrial=ntrial, seed=0)
+    settings = cfg.analysis
+    start = time.perf_counter()
+    problem, x0 = study.setup(trials.t, trials.force, cfg, params.parse(None, cfg.nagent),
+                              target_force_n=cfg.task.target_force_n, step_s=(0.0, 2.0),
+                              steady_s=settings.steady_s, filter_hz=settings.filter_hz)
+    fit = study.fit_study(problem, x0)
+    fit_s = time.perf_counter() - start
+    start = time.perf_counter()
+    study.bootstrap(fit, 1, seed=1)
+    return {"fit_s": fit_s, "fit_bootstrap_s": time.perf_counter() - start,
+            "fit_nfev": fit.nfev}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
                         help="20 trials x 5 s instead of 182 x 23 s (a smoke run)")
     parser.add_argument("--repeat", type=int, default=2, help="timed runs per figure")
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    parser.add_argument("--fit-only", action="store_true",
+                        help="run only the study fit's part (fit_s, fit_bootstrap_s)")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
     args = parser.parse_args()
@@ -307,6 +335,10 @@ def main() -> None:
     cfg = config_mod.from_dict(config_mod.parse_set(assignments))
     results: dict[str, object] = {"n_trials": ntrial, "duration_s": duration,
                                   "control_rate_hz": 1000.0, "machine": platform.machine()}
+    if args.fit_only:
+        results.update(bench_fit(cfg, ntrial))
+        _print(results, args.json)
+        return
     ideal = bench_ideal(cfg, ntrial, args.repeat)
     results["ideal_batch_s"] = ideal.pop("ideal_batch_s")
     results.update(bench_analysis(cfg, ntrial, args.repeat))
@@ -317,10 +349,15 @@ def main() -> None:
     one = bench_apparatus(cfg, ntrial, args.repeat, 1, full_size=False)
     results["apparatus_closed_over_open_1thread"] = one["apparatus_closed_over_open"]
     results.update(bench_study(cfg, ntrial, args.threads))
+    results.update(bench_fit(cfg, ntrial))
+    _print(results, args.json)
+
+
+def _print(results: dict, json_out: str | None) -> None:
     for key, value in results.items():
         print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
-    if args.json:
-        with open(args.json, "w") as handle:
+    if json_out:
+        with open(json_out, "w") as handle:
             json.dump(results, handle, indent=2)
             handle.write("\n")
 

@@ -83,12 +83,12 @@ def positive_float(text: str) -> float:
     return _float(text, minimum=0.0, strict=True)
 
 
-def config_args(parser: argparse.ArgumentParser) -> None:
-    """Add --preset, --config, --set and --condition."""
+def config_args(parser: argparse.ArgumentParser, *, file_flag: str = "--config") -> None:
+    """Add --preset, --config (named `file_flag`, stored as ``config``), --set and --condition."""
     group = parser.add_argument_group("configuration (applied in this order)")
     group.add_argument("--preset", choices=list(presets.PRESETS),
                        help=f"named parameter set (default: {presets.DEFAULT_PRESET})")
-    group.add_argument("--config", type=Path, metavar="FILE",
+    group.add_argument(file_flag, dest="config", type=Path, metavar="FILE",
                        help="TOML file of overrides (as printed by 'config show')")
     group.add_argument("--set", dest="assignments", action="append", nargs="+", default=[],
                        metavar="KEY=VALUE",

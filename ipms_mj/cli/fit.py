@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import analysis, presets
-from ipms_mj import config as config_mod
+from ipms_mj import analysis
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.batch_summary import STEP_WINDOW_S
 from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, _check_json_out
 from ipms_mj.cli.common import (
     InputError,
+    config_args,
     nonnegative_float,
     nonnegative_int,
     positive_float,
@@ -27,15 +26,8 @@ from ipms_mj.fit import params as params_mod
 
 
 def _base_args(parser: argparse.ArgumentParser) -> None:
-    """The configuration of what is not fitted, and the fitted config written out."""
-    group = parser.add_argument_group("model (what is not fitted; applied in this order)")
-    group.add_argument("--preset", choices=list(presets.PRESETS),
-                       help=f"named parameter set (default: {presets.DEFAULT_PRESET})")
-    group.add_argument("--base", type=Path, metavar="FILE",
-                       help="TOML file of overrides (as printed by 'config show')")
-    group.add_argument("--set", dest="assignments", action="append", nargs="+", default=[],
-                       metavar="KEY=VALUE", help="override one field, e.g. --set "
-                                                 "noise.measurement_var=1.5")
+    """The configuration of what is not fitted (--base FILE), and the fitted config written out."""
+    config_args(parser, file_flag="--base")
     parser.add_argument("--config", dest="config_out", type=Path, metavar="OUT.toml",
                         help="write the fitted model as a config TOML (runs with "
                              "'batch --config OUT.toml')")
@@ -102,13 +94,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                        help="also refit N studies simulated at the fit (parametric bootstrap "
                             "SEs; each costs about one fit; default: 0)")
     study.add_argument("--seed", type=nonnegative_int, default=0,
-                       help="seed of the bootstrap's studies (default: 0)")
+                       help="seed of the simulated studies: the reweighting one and the "
+                            "bootstrap's (default: 0)")
     _base_args(study)
-
-
-def _base_config(args: argparse.Namespace) -> config_mod.Config:
-    return resolve_config(types.SimpleNamespace(preset=args.preset, config=args.base,
-                                                assignments=args.assignments, condition=None))
 
 
 def _check_out(path: Path | None, flag: str) -> None:
@@ -130,7 +118,7 @@ def run_fit_trial(args: argparse.Namespace) -> int:
     if args.repeats < 2:
         raise InputError(f"--repeats: must be an integer >= 2 (a standard error), got "
                          f"{args.repeats}")
-    base = _base_config(args)
+    base = resolve_config(args)
     data = analysis.load_forces(args.path)
     if args.trial not in data.trial_ids:
         shown = ", ".join(map(str, data.trial_ids[:10])) + (" ..." if len(data.trial_ids) > 10
@@ -164,9 +152,10 @@ def format_trial(out: dict, names: tuple[str, ...]) -> str:
     """The text report of ``fit-trial``: parameters, then Table I beside the paper's."""
     lines = [f"trial {out['trial']} of {out['source']}: window {out['window_s'][0]:g}-"
              f"{out['window_s'][1]:g} s, {out['nfev']} model runs",
-             f"{'parameter':22s} {'value':>10s} {'SE':>10s} {'SE if white':>12s}"]
+             f"{'parameter':22s} {'value':>10s} {'SE':>10s} {'SE if white':>12s}  identified"]
     for name, p in out["params"].items():
-        lines.append(f"{name:22s} {p['value']:10.4g} {p['se']:10.2g} {p['se_white']:12.2g}")
+        lines.append(f"{name:22s} {p['value']:10.4g} {p['se']:10.2g} {p['se_white']:12.2g}  "
+                     + ("yes" if p["identified"] else "NO: SE >= value"))
     lines.append(f"residual RMS {out['residual_rms_n']:.3g} N; residual variance / the "
                  f"model's noise after a fit: {out['noise_ratio']:.2f} (SEs scaled by it)")
     t1, paper = out["table1"], out["published_table1"]
@@ -194,7 +183,7 @@ def run_fit(args: argparse.Namespace) -> int:
                          "installation lacks") from None
     _check_json_out(args.json)
     _check_out(args.config_out, "--config")
-    base = _base_config(args)
+    base = resolve_config(args)
     data = analysis.load_forces(args.path)
     for note in data.excluded:
         _say(f"note: {note}")
@@ -208,7 +197,7 @@ def run_fit(args: argparse.Namespace) -> int:
         filter_hz=args.filter_hz, agent_names=data.agent_names)
     _say(f"{len(data.trial_ids)} trials, {len(problem.data.values)} statistics, "
          f"{len(start)} free parameters")
-    fit = study.fit_study(problem, start, progress=lambda n, cost: _say(
+    fit = study.fit_study(problem, start, seed=args.seed, progress=lambda n, cost: _say(
         f"model evaluation {n}: cost {cost:.6g}"))
     if args.bootstrap:
         fit = study.bootstrap(fit, args.bootstrap, seed=args.seed, progress=lambda b: _say(

@@ -24,6 +24,7 @@ import numpy as np
 from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.fit import trial as trial_mod
+from ipms_mj.fit.identify import RELATIVE_SE
 from ipms_mj.fit.setup import data_config
 
 
@@ -66,9 +67,14 @@ class TrialFit:
     nfev: int
 
     def to_dict(self) -> dict:
-        """JSON-ready: params {name: {value, se, se_white}}, table1, diagnostics."""
+        """JSON-ready: params {name: {value, se, se_white, identified}}, table1, diagnostics.
+
+        identified: the SE is below `identify.RELATIVE_SE` times the value (``fit``'s
+        rule in log coordinates, to first order).
+        """
         return {
-            "params": {name: {"value": float(v), "se": float(s), "se_white": float(w)}
+            "params": {name: {"value": float(v), "se": float(s), "se_white": float(w),
+                              "identified": bool(s < RELATIVE_SE * abs(v))}
                        for name, v, s, w in zip(self.names, self.values, self.se,
                                                 self.se_white, strict=True)},
             "table1": self.table1,

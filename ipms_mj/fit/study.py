@@ -34,6 +34,8 @@ DIFF_STEP = 1e-4
 change, far above predict's rounding and small against every curvature."""
 MAX_NFEV_PER_PARAM = 30
 """Evaluation budget of the solver per parameter."""
+SIM_SEED_OFFSET = 1_000_000
+"""Seed of the reweighting study: `fit_study`'s seed plus this (apart from the bootstrap's)."""
 TOLERANCE = 1e-5
 """Relative change of the cost and of the free coordinates that ends the solve: a
 1e-5 relative change of a parameter is far inside any SE."""
@@ -216,22 +218,42 @@ def setup(t: np.ndarray, force: np.ndarray, base: config_mod.Config,
     return Problem(cfg, params, layout, stats), start
 
 
-def fit_study(problem: Problem, start: np.ndarray, *,
+def fit_study(problem: Problem, start: np.ndarray, *, reweight: bool = True, seed: int = 0,
               progress: Callable[[int, float], None] | None = None) -> StudyFit:
     """Solve, then the sandwich covariance and the identifiability flags.
+
+    With `reweight` (the default) the fit has two stages: first weighted by the
+    data's own sampling covariance, then, from that solution, by the sampling
+    covariance of one study of K trials simulated at it (``runner.run``, seed
+    `SIM_SEED_OFFSET` + `seed`), which also gives the sandwich's correlation
+    matrix. Weights estimated from the data correlate with the statistics they
+    weight (a variance estimate that comes out low gets a large weight), which
+    biases variance parameters low by up to ~2 SE at K = 182 (docs/fit.md);
+    weights from a simulation do not.
 
     Raises:
       AnalysisError: as `Problem.solve`.
     """
     res = problem.solve(start, progress)
+    nfev = res.evaluations
+    if reweight:
+        from ipms_mj import runner  # noqa: PLC0415
+
+        sim_cfg = model_config(params_mod.apply(problem.config, problem.params, res.x),
+                               problem.layout)
+        trials = runner.run(sim_cfg, ntrial=problem.data.n_trials, seed=SIM_SEED_OFFSET + seed)
+        sim = data_statistics(problem.layout, trials.force)
+        problem = dataclasses.replace(problem, data=dataclasses.replace(problem.data,
+                                                                        cov=sim.cov))
+        res = problem.solve(res.x, progress)
+        nfev += res.evaluations
     jac = res.jac
     bread = np.linalg.pinv(jac.T @ jac)
     sd = problem.data.sd
     corr = problem.data.cov / np.outer(sd, sd)
     cov = bread @ (jac.T @ corr @ jac) @ bread
     fitted = res.fun * sd + problem.data.values
-    return StudyFit(problem, res.x, cov, fitted, identify.flags(problem.params, jac, cov),
-                    res.evaluations)
+    return StudyFit(problem, res.x, cov, fitted, identify.flags(problem.params, jac, cov), nfev)
 
 
 def bootstrap(fit: StudyFit, count: int, *, seed: int,
