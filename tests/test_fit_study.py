@@ -48,7 +48,7 @@ def fit_planted(values: dict, seed: int) -> dict:
 
 @pytest.fixture(scope="module")
 def fits() -> dict:
-    """Fits of the planted sets (seed 1) and two more seeds of the first set, cached."""
+    """Fits of the planted sets by (set, seed), cached across the tests."""
     return {}
 
 
@@ -76,13 +76,12 @@ def test_planted_parameters_within_three_se(fits, index):
 
 @pytest.mark.slow
 def test_coverage_of_the_95_percent_interval(fits):
-    runs = [cached(fits, i, 1) for i in range(3)] + [cached(fits, 0, s) for s in (2, 3)]
-    z = np.concatenate([z_scores(r, PLANTED[i]) for r, i in zip(runs, [0, 1, 2, 0, 0],
-                                                                 strict=True)])
-    inside = int(np.sum(np.abs(z) < 1.96))
-    # 25 intervals: with 95 % coverage, 5 or more misses has probability 0.7 %; SEs too
-    # small by 1.5 times (coverage 81 %) would miss 5 or more with probability 63 %.
-    assert inside >= 21, z.round(2)
+    z = np.concatenate([z_scores(cached(fits, 0, seed), PLANTED[0]) for seed in range(1, 7)])
+    misses = int(np.sum(np.abs(z) >= 1.96))
+    # 6 studies x 5 parameters = 30 intervals (each fit ~6 s: fewer than the 60 of
+    # docs/fit.md, where 57 held). With 95 % coverage, 6 or more misses has probability
+    # 0.3 %; SEs 1.5 times too small (coverage 81 %) give 6 or more with probability 65 %.
+    assert misses <= 5, z.round(2)
 
 
 @pytest.fixture(scope="module")
