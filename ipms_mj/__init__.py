@@ -8,7 +8,10 @@ light (MuJoCo, numba and SciPy load only when a name that needs them is used):
 - `run` (simulate trials), `Plant` (``IDEAL`` or ``APPARATUS``), `Trials` (the
   result, with ``.save``);
 - `summarize` (the analyses on plain arrays) and `summarize_trials` (a run's
-  ``summary.json`` dict).
+  ``summary.json`` dict);
+- `load_trials` (a run's trials back: ``trials.npz``, ``trials.zarr`` or the run
+  directory) and `open_store` (a ``trials.zarr``, to stream its chunks);
+- `predict` (the expected summary numbers of an ideal batch, exact moments).
 """
 
 from __future__ import annotations
@@ -28,12 +31,14 @@ _EXPORTS = {
     "Trials": ("ipms_mj.trials", "Trials"),
     "summarize": ("ipms_mj.analysis", "summarize"),
     "summarize_trials": ("ipms_mj.batch_summary", "summarize_trials"),
-    # Data in and theory: `load_trials` (reading a run back) and `predict` (exact
-    # moments) are added here, beside the others, by the modules that provide them.
+    "load_trials": ("ipms_mj.store", "load_trials"),
+    "open_store": ("ipms_mj.store", "open_store"),
+    "predict": ("ipms_mj.theory", "predict"),
 }
 
 __all__ = ["Config", "ConfigError", "Plant", "Trials", "__version__", "from_dict", "load_config",
-           "parse_set", "preset", "run", "summarize", "summarize_trials"]
+           "load_trials", "open_store", "parse_set", "predict", "preset", "run", "summarize",
+           "summarize_trials"]
 
 
 def __getattr__(name: str) -> Any:

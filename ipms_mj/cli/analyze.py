@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import analysis
+from ipms_mj import analysis, store
 from ipms_mj import config as config_mod
 from ipms_mj.analysis import TeamOutput
 from ipms_mj.atomic import write_json
@@ -32,9 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run the analyses of docs/analysis.md (RMSE, PCA, UCM, step fit, C_m, R) "
                     "on the finger forces of PATH and print a report.")
     ana.add_argument("path", type=Path, metavar="PATH",
-                     help="trials.npz, an NPZ or a .mat file of t (nstep,) s and force "
-                          "(ntrial, nstep, N) N, or a long CSV (comma, semicolon or tab) with "
-                          "columns trial, time (s) and one per finger (N); docs/analysis.md")
+                     help="trials.npz, trials.zarr (or a batch's directory), an NPZ or a .mat file "
+                          "of t (nstep,) s and force (ntrial, nstep, N) N, or a long CSV "
+                          "(comma, semicolon or tab) with columns trial, time (s) and one per "
+                          "finger (N); docs/analysis.md")
     lab = ana.add_argument_group("the data (lab recordings)")
     lab.add_argument("--signal", default="force", metavar="NAME",
                      help="the (ntrial, nstep, N) array of an NPZ or .mat file (force, "
@@ -196,8 +197,8 @@ def analyze(args: argparse.Namespace) -> int:
     """Run ``analyze``: load, check everything, summarise, write the JSON, print the report."""
     _check_json_out(args.json)
     jacobian = _load_jacobian(args.jacobian)
-    data = _shift_to_step(analysis.load_forces(args.path, signal=args.signal,
-                                               fingers=args.fingers), args.step_time)
+    data = _shift_to_step(store.load_forces(args.path, signal=args.signal,
+                                            fingers=args.fingers), args.step_time)
     if len(data.agent_names) < 2:
         raise InputError(f"{data.source}: the analyses need at least 2 fingers (a task and "
                          f"its null space), got {list(data.agent_names)}")
