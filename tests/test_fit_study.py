@@ -90,7 +90,7 @@ def small_study(tmp_path_factory):
     assert cli.main(["batch", "--trials", "4", "--out", str(out), "--set",
                      "trial.duration_s=23", "trial.control_rate_hz=25",
                      "analysis.filter_hz=0"]) == 0
-    return out / "trials.npz"
+    return out / "trials.zarr"
 
 
 def run(capsys, *argv) -> tuple[int, str, str]:
@@ -130,7 +130,7 @@ def test_cli_writes_json_and_a_config_batch_runs(tmp_path, capsys):
     assert cli.main(["batch", "--trials", "40", "--seed", "5", "--out", str(data), "--set",
                      "trial.duration_s=23", "trial.control_rate_hz=25",
                      "analysis.filter_hz=0", "task.desired_form=zeta_wn", *sets]) == 0
-    code, text, err = run(capsys, data / "trials.npz", "--no-filter", "--params",
+    code, text, err = run(capsys, data / "trials.zarr", "--no-filter", "--params",
                           "task.zeta,task.omega_n_rad_s", "--json", tmp_path / "fit.json",
                           "--config", tmp_path / "fit.toml")
     assert code == 0, err

@@ -27,7 +27,7 @@ def trials_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("planted")
     assert cli.main(["batch", "--trials", "2", "--seed", "4", "--out", str(out),
                      "--set", *PLANT]) == 0
-    return out / "trials.npz"
+    return out / "trials.zarr"
 
 
 def run(capsys, *argv) -> tuple[int, str, str]:

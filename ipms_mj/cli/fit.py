@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import analysis
+from ipms_mj import store
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.batch_summary import STEP_WINDOW_S
 from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, _check_json_out
@@ -52,7 +52,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "trial's finger forces (the noise-free run as the conditional mean), with "
                     "standard errors, then the paper's Table I: RMSE between the trial and "
                     "the mean of 5 simulations at the fit. docs/fit.md.")
-    one.add_argument("path", type=Path, metavar="DATA", help="a force file, as for 'analyze'")
+    one.add_argument("path", type=Path, metavar="DATA",
+                     help="a batch directory or force file, as for 'analyze'")
     one.add_argument("--trial", type=int, required=True, metavar="K",
                      help="the trial's label in DATA (trial_index / the CSV's trial column)")
     one.add_argument("--window", type=nonnegative_float, nargs=2, metavar=("A", "B"),
@@ -77,7 +78,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "covariance per sample and of trial means, within-trial covariance) "
                     "against the model's exact moments, with standard errors and "
                     "identifiability flags. docs/fit.md.")
-    study.add_argument("path", type=Path, metavar="DATA", help="a force file, as for 'analyze'")
+    study.add_argument("path", type=Path, metavar="DATA",
+                       help="a batch directory or force file, as for 'analyze'")
     study.add_argument("--params", metavar="KEY,KEY,...",
                        help="config keys to fit, from " + ", ".join(params_mod.CHOICES)
                             + " (default: the first five)")
@@ -119,7 +121,7 @@ def run_fit_trial(args: argparse.Namespace) -> int:
         raise InputError(f"--repeats: must be an integer >= 2 (a standard error), got "
                          f"{args.repeats}")
     base = resolve_config(args)
-    data = analysis.load_forces(args.path)
+    data = store.load_forces(args.path)
     if args.trial not in data.trial_ids:
         shown = ", ".join(map(str, data.trial_ids[:10])) + (" ..." if len(data.trial_ids) > 10
                                                             else "")
@@ -184,7 +186,7 @@ def run_fit(args: argparse.Namespace) -> int:
     _check_json_out(args.json)
     _check_out(args.config_out, "--config")
     base = resolve_config(args)
-    data = analysis.load_forces(args.path)
+    data = store.load_forces(args.path)
     for note in data.excluded:
         _say(f"note: {note}")
     try:
