@@ -34,6 +34,9 @@ DIFF_STEP = 1e-4
 change, far above predict's rounding and small against every curvature."""
 MAX_NFEV_PER_PARAM = 30
 """Evaluation budget of the solver per parameter."""
+FIRST_TOLERANCE = 1e-3
+"""`TOLERANCE` of the first stage when a second follows: its solution only places
+the simulated study that sets the weights."""
 SIM_SEED_OFFSET = 1_000_000
 """Seed of the reweighting study: `fit_study`'s seed plus this (apart from the bootstrap's)."""
 TOLERANCE = 1e-5
@@ -64,8 +67,10 @@ class Problem:
             / self.data.sd
 
     def solve(self, start: np.ndarray, progress: Callable[[int, float], None] | None = None,
-              ) -> optimize.OptimizeResult:
+              *, tolerance: float = TOLERANCE) -> optimize.OptimizeResult:
         """Least squares from `start`; `progress(evaluations, cost)` after each evaluation.
+
+        `tolerance`: the relative change of cost and coordinates that ends it.
 
         Raises:
           AnalysisError: if a parameter moves no statistic at `start` (its
@@ -74,7 +79,7 @@ class Problem:
         ev = Evaluator(self, progress)
         identify.check_columns(self.params, ev.jacobian(start))
         res = optimize.least_squares(ev.residuals, start, jac=ev.jacobian, method="lm",
-                                     ftol=TOLERANCE, xtol=TOLERANCE,
+                                     ftol=tolerance, xtol=tolerance,
                                      max_nfev=MAX_NFEV_PER_PARAM * len(start))
         res.evaluations = ev.count
         return res
@@ -234,7 +239,7 @@ def fit_study(problem: Problem, start: np.ndarray, *, reweight: bool = True, see
     Raises:
       AnalysisError: as `Problem.solve`.
     """
-    res = problem.solve(start, progress)
+    res = problem.solve(start, progress, tolerance=FIRST_TOLERANCE if reweight else TOLERANCE)
     nfev = res.evaluations
     if reweight:
         from ipms_mj import runner  # noqa: PLC0415
