@@ -63,6 +63,14 @@ the allocator reuses it afterwards). JSON keys are stable:
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
 
+- fit_s: ``ipms-mj fit``'s work (`ipms_mj.fit.study.setup` and `fit_study`, both
+  weighting stages) on an ideal batch of that size (182 trials x 23 s at 1 kHz,
+  default config) with the default parameters (zeta, wn, eta, q, R), the
+  analyses' windows and 15 Hz filter, s (target <= 30 s); one run: it is long.
+  fit_nfev: its model evaluations.
+- fit_bootstrap_s: one parametric-bootstrap study of that fit (simulate 182
+  trials at the fit, refit from it), s; ``--bootstrap N`` costs N times this.
+  ``--only fit`` runs just these.
 - store_bytes_per_trial, store_compression_ratio, store_write_mb_per_s,
   batch_peak_rss_mb, dask_2w_over_1w, dask_overhead, ...: the store, memory
   and Dask figures, defined in scripts/bench_store.py (``--only store``,
@@ -280,6 +288,24 @@ def bench_study(cfg: config_mod.Config, ntrial: int, threads: int) -> dict[str, 
             "reproduce_apparatus_s": result["wall_s"]["apparatus"], "sweep_point_s": sweep_s}
 
 
+def bench_fit(cfg: config_mod.Config, ntrial: int) -> dict[str, float]:
+    """Wall time of a study fit with the default parameters, and of one bootstrap refit."""
+    from ipms_mj.fit import params, study  # noqa: PLC0415 (only for this group)
+
+    trials = runner.run(cfg, ntrial=ntrial, seed=0)
+    settings = cfg.analysis
+    start = time.perf_counter()
+    problem, x0 = study.setup(trials.t, trials.force, cfg, params.parse(None, cfg.nagent),
+                              target_force_n=cfg.task.target_force_n, step_s=(0.0, 2.0),
+                              steady_s=settings.steady_s, filter_hz=settings.filter_hz)
+    fit = study.fit_study(problem, x0)
+    fit_s = time.perf_counter() - start
+    start = time.perf_counter()
+    study.bootstrap(fit, 1, seed=1)
+    return {"fit_s": fit_s, "fit_bootstrap_s": time.perf_counter() - start,
+            "fit_nfev": fit.nfev}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
@@ -288,9 +314,9 @@ def main() -> None:
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
-    parser.add_argument("--only", choices=("predict", "store", "memory", "dask"),
+    parser.add_argument("--only", choices=("predict", "store", "memory", "dask", "fit"),
                         help="run only this group of figures: predict (with ideal_batch_s), "
-                             "or store, memory, dask (scripts/bench_store.py)")
+                             "or store, memory, dask (scripts/bench_store.py), or fit")
     args = parser.parse_args()
     ntrial, duration = (20, 5.0) if args.quick else (182, 23.0)
     assignments = [f"trial.duration_s={duration}", "trial.control_rate_hz=1000.0"]
@@ -302,7 +328,7 @@ def main() -> None:
     groups = {"store": lambda: bench_store(cfg, ntrial),
               "memory": lambda: bench_memory(assignments, 2000 if args.quick else
                                              PEAK_RSS_TRIALS, duration),
-              "dask": lambda: bench_dask(cfg, ntrial)}
+              "dask": lambda: bench_dask(cfg, ntrial), "fit": lambda: bench_fit(cfg, ntrial)}
     if args.only in groups:
         results.update(groups[args.only]())
         _report(results, args.json)

@@ -7,7 +7,9 @@ of docs/analysis.md on a force file); ``export`` (a run's trials as CSV or
 .mat) and ``plot`` (a PNG of a run's batch); ``compare``, ``sweep`` and ``reproduce``
 (the ideal plant against the apparatus, docs/compare.md); ``predict`` (the
 expected summary numbers of an ideal batch and their sampling SDs, from the
-model's exact moments, docs/theory.md).
+model's exact moments, docs/theory.md); ``fit-trial`` (zeta, wn, eta and the
+shares of one trial, with the paper's Table I) and ``fit`` (study-level
+parameters from the data's moments, docs/fit.md).
 
 Exit status: 0 success; 1 a run stopped by the file system (a full disk: the
 chunks of trials.zarr already written are kept, ``batch --resume`` finishes
@@ -28,7 +30,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis, engine, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, batch, export, plot, runs, study
+from ipms_mj.cli import analyze, batch, export, fit, plot, runs, study
 from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -82,13 +84,15 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_parser(sub)
     study.add_parsers(sub)
     predict_cmd.add_parser(sub)
+    fit.add_parsers(sub)
     return parser
 
 
 _COMMANDS = {"simulate": runs.simulate, "batch": batch.batch, "analyze": analyze.analyze,
              "compare": study.run_compare, "sweep": study.run_sweep,
              "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot,
-             "predict": predict_cmd.predict}
+             "predict": predict_cmd.predict, "fit-trial": fit.run_fit_trial,
+             "fit": fit.run_fit}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
