@@ -101,6 +101,11 @@ class StoredForces:
         for ids, values in self.store.iter_chunks(self.signal):
             yield ids, np.ascontiguousarray(values[:, :, list(self.columns)])
 
+    @property
+    def force(self) -> np.ndarray:
+        """(ntrial, nstep, nagent) every kept trial's force at once, N (memory: all of them)."""
+        return np.concatenate([values for _, values in self.chunks()])
+
 
 def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
                 fingers: Sequence[str] | None = None) -> ForceData | StoredForces:
