@@ -78,20 +78,15 @@ def run(
 
     Returns:
       All trials, in order; failed ones are marked, with a message each. The
-      arrays of the whole run are filled chunk by chunk (memory: the run plus
-      one chunk).
+      plant fills the run's arrays chunk by chunk, in place.
     """
-    whole: dict[str, np.ndarray] = {}
-    parts = []
-    for ids, shares, chunk in _chunks(config, ntrial=ntrial, seed=seed, plant=plant,
-                                      first_trial=first_trial, chunk_size=chunk_size,
-                                      threads=threads, progress=progress):
-        rows = slice(ids[0] - first_trial, ids[-1] + 1 - first_trial)
-        for name, arr in chunk.arrays.items():
-            if name not in whole:
-                whole[name] = np.empty((ntrial, *arr.shape[1:]), dtype=arr.dtype)
-            whole[name][rows] = arr
-        parts.append((ids, shares, chunk.failed_at, chunk.messages))
+    simulator = _plant(config, ntrial=ntrial, seed=seed, plant=plant, chunk_size=chunk_size,
+                       threads=threads)
+    whole = simulator.empty(ntrial)  # each chunk's plant writes its rows in place
+    parts = [(ids, shares, chunk.failed_at, chunk.messages)
+             for ids, shares, chunk in _simulated(
+                 config, simulator, seed=seed, trials=range(first_trial, first_trial + ntrial),
+                 chunk_size=chunk_size, progress=progress, whole=whole)]
     return _trials(config, np.concatenate([p[0] for p in parts]),
                    np.concatenate([p[1] for p in parts]),
                    base.Chunk(whole, np.concatenate([p[2] for p in parts]),
@@ -124,36 +119,38 @@ def iter_chunks(
       ValueError: for a bad argument (names it and its range).
       ConfigError: if the config cannot run on the plant.
     """
-    chunks = _chunks(config, ntrial=ntrial, seed=seed, plant=plant, first_trial=first_trial,
-                     chunk_size=chunk_size, threads=threads, progress=progress)
+    simulator = _plant(config, ntrial=ntrial, seed=seed, plant=plant, chunk_size=chunk_size,
+                       threads=threads)
+    chunks = _simulated(config, simulator, seed=seed,
+                        trials=range(first_trial, first_trial + ntrial), chunk_size=chunk_size,
+                        progress=progress, whole=None)
     return (_trials(config, ids, shares, chunk) for ids, shares, chunk in chunks)
 
 
-def _chunks(config: Config, *, ntrial: int, seed: int, plant: Plant, first_trial: int,  # noqa: PLR0913
-            chunk_size: int, threads: int,
-            progress: Callable[[int], None] | None) -> Iterator[tuple[np.ndarray, np.ndarray,
-                                                                       base.Chunk]]:
-    """(trial ids, shares (ntrial, N), chunk) of each chunk, failed samples set to NaN.
-
-    The arguments are checked and the plant built now; the chunks are
-    simulated as they are drawn from the iterator.
-    """
+def _plant(config: Config, *, ntrial: int, seed: int, plant: Plant, chunk_size: int,
+           threads: int) -> base.PlantProtocol:
+    """The plant of a run, after checking the run's arguments."""
     _check_args(ntrial=ntrial, seed=seed, chunk_size=chunk_size, threads=threads)
-    simulator = PLANTS[plant].from_config(config, threads=threads)
-    return _simulated(config, simulator, seed=seed,
-                      trials=range(first_trial, first_trial + ntrial), chunk_size=chunk_size,
-                      progress=progress)
+    return PLANTS[plant].from_config(config, threads=threads)
 
 
-def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, trials: range,
+def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, trials: range,  # noqa: PLR0913
                chunk_size: int, progress: Callable[[int], None] | None,
+               whole: dict[str, np.ndarray] | None,
                ) -> Iterator[tuple[np.ndarray, np.ndarray, base.Chunk]]:
-    """`_chunks`' generator: `trials` simulated `chunk_size` at a time."""
+    """(trial ids, shares (ntrial, N), chunk) of `trials`, `chunk_size` at a time.
+
+    A failed trial's samples from its failure on are set to NaN. With `whole`
+    (`empty` of all `trials`), each chunk's arrays are its rows of `whole`;
+    without, each chunk owns its own.
+    """
     for start in range(trials.start, trials.stop, chunk_size):
         ids = np.arange(start, min(start + chunk_size, trials.stop))
         shares, noise = trial_inputs(config, seed, ids.tolist())
         step_progress = None if progress is None else (lambda k, c=len(ids): progress(k * c))
-        chunk = simulator.simulate(shares, noise, progress=step_progress)
+        rows = slice(start - trials.start, ids[-1] + 1 - trials.start)
+        out = None if whole is None else {name: arr[rows] for name, arr in whole.items()}
+        chunk = simulator.simulate(shares, noise, progress=step_progress, out=out)
         for row in np.flatnonzero(chunk.failed_at >= 0):  # a failed trial's later samples: NaN
             for arr in chunk.arrays.values():
                 arr[row, int(chunk.failed_at[row]):] = np.nan

@@ -126,8 +126,19 @@ class ApparatusPlant:
         check(config)
         return cls(law_params(config), config.apparatus, threads=threads)
 
+    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
+        """The `base.COMMON` arrays, then `SIGNALS`, of `ntrial` trials, uninitialised."""
+        nstep, n = self.law.nstep, self.law.nagent
+        arrays = base.common_arrays(ntrial, nstep, n)
+        arrays.update(contact_force=np.empty((ntrial, nstep, n)),
+                      actuator_force=np.empty((ntrial, nstep, n)),
+                      beam_angle=np.empty((ntrial, nstep)),
+                      qpos=np.empty((ntrial, nstep, self.model.nq)))
+        return arrays
+
     def simulate(self, shares: np.ndarray, noise: Noise, *,
-                 progress: Callable[[int], None] | None = None) -> base.Chunk:
+                 progress: Callable[[int], None] | None = None,
+                 out: dict[str, np.ndarray] | None = None) -> base.Chunk:
         """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
 
         The controller runs inside the physics (`ipms_mj._native.callback`);
@@ -149,12 +160,7 @@ class ApparatusPlant:
         ctrl_in[:, ids.actuator_id] = params.preload_n
         batch.forward()
         tare = sensors[:, ids.pad_force_adr].copy()
-        n = tare.shape[1]
-        arrays = base.common_arrays(ntrial, nstep, n)
-        arrays.update(contact_force=np.empty((ntrial, nstep, n)),
-                      actuator_force=np.empty((ntrial, nstep, n)),
-                      beam_angle=np.empty((ntrial, nstep)),
-                      qpos=np.empty((ntrial, nstep, model.nq)))
+        arrays = base.outputs(self.empty, ntrial, out)
         ctx = self._context(TeamController(law, shares), tare, sensors, noise, arrays)
         callback.claim(batch, ctx.address)
         warned = _Warnings(ntrial)

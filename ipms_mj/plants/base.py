@@ -50,6 +50,26 @@ class Chunk:
                              f"{len(self.messages)} messages")
 
 
+def outputs(empty: Callable[[int], dict[str, np.ndarray]], ntrial: int,
+            out: dict[str, np.ndarray] | None) -> dict[str, np.ndarray]:
+    """`out` checked against what `empty(ntrial)` would make, or `empty(ntrial)` if None.
+
+    Raises:
+      ValueError: if `out` lacks an array, or one's shape, dtype or layout differs.
+    """
+    if out is None:
+        return empty(ntrial)
+    wanted = {name: (arr.shape, arr.dtype) for name, arr in empty(0).items()}
+    for name, (shape, dtype) in wanted.items():
+        arr = out.get(name)
+        if (arr is None or arr.shape != (ntrial, *shape[1:]) or arr.dtype != dtype
+                or not arr.flags.c_contiguous):
+            raise ValueError(f"out[{name!r}]: needs a C-contiguous {dtype} array of shape "
+                             f"{(ntrial, *shape[1:])}, got "
+                             f"{None if arr is None else (arr.shape, arr.dtype, arr.strides)}")
+    return {name: out[name] for name in wanted}
+
+
 def common_arrays(ntrial: int, nstep: int, nagent: int) -> dict[str, np.ndarray]:
     """Uninitialised `COMMON` arrays of a chunk, C-contiguous float64."""
     return {name: np.empty((ntrial, nstep) if name == "a_task" else (ntrial, nstep, nagent))
@@ -68,8 +88,13 @@ class PlantProtocol(Protocol):
         """
         ...
 
+    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
+        """Uninitialised, C-contiguous arrays of `ntrial` trials: those `simulate` fills."""
+        ...
+
     def simulate(self, shares: np.ndarray, noise: Noise, *,
-                 progress: Callable[[int], None] | None = None) -> Chunk:
+                 progress: Callable[[int], None] | None = None,
+                 out: dict[str, np.ndarray] | None = None) -> Chunk:
         """Simulate a chunk of trials.
 
         Args:
@@ -77,8 +102,10 @@ class PlantProtocol(Protocol):
           noise: the trials' noise (`ipms_mj.streams.Noise`), from step 0.
           progress: called with the number of control steps just completed
             (of every trial of the chunk).
+          out: the arrays to fill, as `empty(ntrial)` would make them (e.g.
+            rows of a whole run's, C-contiguous); None: allocated here.
 
         Returns:
-          The chunk's trial-major arrays and failures.
+          The chunk's trial-major arrays (`out`, if given) and failures.
         """
         ...

@@ -41,8 +41,13 @@ class IdealPlant:
         """The plant of `config`'s law; it runs on one thread whatever `threads` says."""
         return cls(law_params(config))
 
+    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
+        """The `base.COMMON` arrays of `ntrial` trials, uninitialised."""
+        return base.common_arrays(ntrial, self.law.nstep, self.law.nagent)
+
     def simulate(self, shares: np.ndarray, noise: Noise, *,
-                 progress: Callable[[int], None] | None = None) -> base.Chunk:
+                 progress: Callable[[int], None] | None = None,
+                 out: dict[str, np.ndarray] | None = None) -> base.Chunk:
         """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
 
         A trial fails at its first step whose state is NaN or inf.
@@ -50,7 +55,7 @@ class IdealPlant:
         law = self.law
         ntrial, n = shares.shape
         ctrl = TeamController(law, shares)
-        arrays = base.common_arrays(ntrial, law.nstep, n)
+        arrays = base.outputs(self.empty, ntrial, out)
         failed_at = np.full(ntrial, -1)
         state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
         for start in range(0, law.nstep, BLOCK_STEPS):
