@@ -93,15 +93,16 @@ def propagate(z_in, u, dt_s, z_out):
 
 
 @numba.njit(cache=True)
-def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
+def ideal_steps(start, gains, offset, matrix, bias, dt_s, noise, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
                 measured, estimate, estimate_rate, u, a_task, u_perp):
-    """Steps start .. start + len(v) - 1 of the ideal plant's closed loop.
+    """Steps start .. start + B - 1 of the ideal plant's closed loop, trial after trial.
 
     Per step: record the true state, measure, update and command
-    (`update_and_command`), predict (`propagate`), then step the plant
-    (`propagate` plus the process noise). Step k of every trial is written to
-    row k of its trial-major outputs: a strided write per step, while the
-    noise of the block is read in its own (time-major) order.
+    (`update_and_command_trial`), predict (`propagate_trial`), then step the
+    plant (`propagate_trial` plus the process noise). Each trial runs its
+    block of steps on its own rows copied into scratch of one trial (as the
+    apparatus's callback runs the same functions), reading its noise and
+    writing its samples in their trial-major order.
 
     Args:
       start: first step.
@@ -110,8 +111,8 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, fo
       matrix: (2, N, N + 1) command matrix.
       bias: (ntrial, N) share bias, N/s^2.
       dt_s: control period, s.
-      w: (B, 2, ntrial, N) process noise of these steps on [force (N), rate (N/s)].
-      v: (B, ntrial, N) measurement noise, N.
+      noise: (ntrial, B, 3, N) noise of these steps: process noise on force (N)
+        and rate (N/s), measurement noise (N).
       state: (2, ntrial, N) true [force (N), rate (N/s)], in and out.
       prior: (2, ntrial, N) prior estimates, in and out.
       force: (ntrial, nstep, N) out: true force at each step, N.
@@ -124,20 +125,25 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, fo
       u_perp: (ntrial, nstep, N) out: inter-agent commands, N/s^2.
     """
     ntrial, n = state.shape[1], state.shape[2]
-    post = np.empty((2, ntrial, n))
-    for j in range(v.shape[0]):
-        k = start + j
-        measured_k, u_k = measured[:, k], u[:, k]
-        for t in range(ntrial):
+    z, pri, post = np.empty((2, 1, n)), np.empty((2, 1, n)), np.empty((2, 1, n))
+    meas, cmd, perp, task = np.empty((1, n)), np.empty((1, n)), np.empty((1, n)), np.empty(1)
+    for t in range(ntrial):
+        bias_t = bias[t:t + 1]
+        z[:, 0], pri[:, 0] = state[:, t], prior[:, t]
+        for j in range(noise.shape[1]):
+            k = start + j
             for i in range(n):
-                force[t, k, i], rate[t, k, i] = state[0, t, i], state[1, t, i]
-                measured_k[t, i] = state[0, t, i] + v[j, t, i]
-        update_and_command(measured_k, prior, gains[k, 0], gains[k, 1], matrix, bias, offset[k],
-                           post, u_k, a_task[:, k], u_perp[:, k])
-        propagate(post, u_k, dt_s, prior)
-        propagate(state, u_k, dt_s, state)
-        for t in range(ntrial):
+                force[t, k, i], rate[t, k, i] = z[0, 0, i], z[1, 0, i]
+                meas[0, i] = z[0, 0, i] + noise[t, j, 2, i]
+                measured[t, k, i] = meas[0, i]
+            update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_t,
+                                     offset[k], post, cmd, task, perp)
+            propagate_trial(0, post, cmd, dt_s, pri)
+            propagate_trial(0, z, cmd, dt_s, z)
             for i in range(n):
-                state[0, t, i] += w[j, 0, t, i]
-                state[1, t, i] += w[j, 1, t, i]
-                estimate[t, k, i], estimate_rate[t, k, i] = post[0, t, i], post[1, t, i]
+                z[0, 0, i] += noise[t, j, 0, i]
+                z[1, 0, i] += noise[t, j, 1, i]
+                estimate[t, k, i], estimate_rate[t, k, i] = post[0, 0, i], post[1, 0, i]
+                u[t, k, i], u_perp[t, k, i] = cmd[0, i], perp[0, i]
+            a_task[t, k] = task[0]
+        state[:, t], prior[:, t] = z[:, 0], pri[:, 0]

@@ -69,26 +69,26 @@ class Noise:
         """No noise (the theorems' noise-free runs)."""
         return cls(None, nagent, np.zeros((2, 2)), 0.0, ntrial=ntrial)
 
-    def block(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+    def block(self, start: int, stop: int) -> np.ndarray:
         """Noise of steps start..stop-1 (call for consecutive blocks from 0).
 
         Returns:
-          w (stop - start, 2, ntrial, N): process noise on [force (N), rate (N/s)];
-          v (stop - start, ntrial, N): measurement noise, N. Time-major views of
-          a buffer that the next call overwrites.
+          (ntrial, stop - start, 3, N) each trial's noise of each step:
+          [w_force (N), w_rate (N/s), v (N)] (process noise on force and rate,
+          measurement noise). A buffer that the next call overwrites.
         """
         if start != self._next:
             raise ValueError("noise lent to compiled code cannot be drawn here" if self._next < 0
                              else f"noise blocks must be consecutive: expected start "
                                   f"{self._next}, got {start}")
         self._next = stop
-        shape = (stop - start, 3, self.ntrial, self.nagent)
+        shape = (self.ntrial, stop - start, 3, self.nagent)
         if self._block is None or self._block.shape != shape:
             self._block = np.zeros(shape)
         if self._generators is not None:
             with self._locked() as generators:
                 native_noise.draw_block(generators, self.scale, self._block)
-        return self._block[:, :2], self._block[:, 2]
+        return self._block
 
     @contextlib.contextmanager
     def lent(self) -> Iterator[np.ndarray | None]:

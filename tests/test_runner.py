@@ -89,12 +89,13 @@ def test_noise_has_the_configured_covariances(correlated):
     q_d = np.array([[1.0, 0.6], [0.6, 1.0]]) * 1e-4 if correlated else process_cov(cfg)
     gens = [trial_generators(0, k)[1] for k in range(50)]
     noise = Noise(gens, 4, q_d, cfg.noise.measurement_var)
-    w, v = noise.block(0, 2000)
+    drawn = noise.block(0, 2000)  # (ntrial, nstep, 3, N)
+    w, v = drawn[:, :, :2], drawn[:, :, 2]
     n = v.size
     # A sample variance of n normals has relative sd sqrt(2/n) = 0.0022; 5 sd.
     tol = 5 * np.sqrt(2.0 / n)
     assert_allclose(v.var(), cfg.noise.measurement_var, rtol=tol)
-    cov = np.cov(w.transpose(1, 0, 2, 3).reshape(2, -1))
+    cov = np.cov(np.moveaxis(w, 2, 0).reshape(2, -1))
     assert_allclose(np.diag(cov), np.diag(q_d), rtol=tol)
     # A sample covariance has sd <= sqrt(q00 q11 (1 + rho^2) / n); 5 sd.
     assert abs(cov[0, 1] - q_d[0, 1]) < 5 * np.sqrt(2 * q_d[0, 0] * q_d[1, 1] / n)

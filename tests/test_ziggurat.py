@@ -70,11 +70,8 @@ def test_lent_noise_is_the_blocks_noise():
         _draw_steps(generators, lent.scale, out)
     assert not any(_held_elsewhere(g.bit_generator.lock) for g in gens)
     blocks = noise()[0]
-    w, v = blocks.block(0, 100)
-    parts = [np.concatenate([w, v[:, None]], axis=1).copy()]
-    w, v = blocks.block(100, 300)
-    parts.append(np.concatenate([w, v[:, None]], axis=1))
-    np.testing.assert_array_equal(out, np.concatenate(parts))
+    parts = [blocks.block(0, 100).copy(), blocks.block(100, 300)]  # (ntrial, m, 3, N) each
+    np.testing.assert_array_equal(out, np.concatenate(parts, axis=1).transpose(1, 2, 0, 3))
     with pytest.raises(ValueError, match="lent to compiled code"):
         lent.block(0, 10)
 
@@ -82,13 +79,13 @@ def test_lent_noise_is_the_blocks_noise():
 def test_block_scales_numpys_normals():
     gen, twin = (trial_generators(3, 0)[1] for _ in range(2))
     q_d = np.array([[1e-4, 3e-4], [3e-4, 1e-2]])
-    w, v = Noise([gen], 4, q_d, 0.01).block(0, 50)
+    drawn = Noise([gen], 4, q_d, 0.01).block(0, 50)[0]  # (50, 3, 4): [w_force, w_rate, v]
     unit = twin.standard_normal((50, 3, 4))  # the trial's stream, step after step
     c = np.linalg.cholesky(q_d)
     # the same IEEE products and sums, in the same order: equal to the last bit
-    np.testing.assert_array_equal(w[:, 0, 0], c[0, 0] * unit[:, 0])
-    np.testing.assert_array_equal(w[:, 1, 0], c[1, 1] * unit[:, 1] + c[1, 0] * unit[:, 0])
-    np.testing.assert_array_equal(v[:, 0], 0.1 * unit[:, 2])
+    np.testing.assert_array_equal(drawn[:, 0], c[0, 0] * unit[:, 0])
+    np.testing.assert_array_equal(drawn[:, 1], c[1, 1] * unit[:, 1] + c[1, 0] * unit[:, 0])
+    np.testing.assert_array_equal(drawn[:, 2], 0.1 * unit[:, 2])
 
 
 def test_noise_is_lent_only_from_the_start():

@@ -41,13 +41,10 @@ def step_noise(generator, scale, out):
 
 @numba.njit(cache=True)
 def _draw_block(generators, scale, out):
-    """Fill out (m, 3, ntrial, N) with m steps' noise of every trial, each trial's in step order."""
-    m, _, ntrial, n = out.shape
-    step = np.empty((3, n))
-    for t in range(ntrial):
-        for j in range(m):
-            step_noise(generators[t], scale, step)
-            out[j, :, t, :] = step
+    """Fill out (ntrial, m, 3, N) with m steps' noise of every trial, each trial's in step order."""
+    for t in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            step_noise(generators[t], scale, out[t, j])
 
 
 _BUILD = (jitcache.fingerprint(ziggurat),)
@@ -74,6 +71,6 @@ def draw_block(generators: np.ndarray, scale: np.ndarray, out: np.ndarray) -> No
       generators: (ntrial, ziggurat.NADDRESSES) int64 `ziggurat.addresses`;
         the caller holds their locks.
       scale: (4,) (c00, c10, c11, sd).
-      out: (m, 3, ntrial, N) float64, written: m steps of [w_force, w_rate, v].
+      out: (ntrial, m, 3, N) float64, written: m steps of [w_force, w_rate, v].
     """
     _fresh_draw_block()(generators, scale, out)

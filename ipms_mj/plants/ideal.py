@@ -60,9 +60,9 @@ class IdealPlant:
         state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
         for start in range(0, law.nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, law.nstep)
-            w, v = noise.block(start, stop)
             kernels.ideal_steps(start, law.gains, law.task.offset, ctrl.matrix, ctrl.bias,
-                                law.dt_s, w, v, state, ctrl.prior, *arrays.values())
+                                law.dt_s, noise.block(start, stop), state, ctrl.prior,
+                                *arrays.values())
             if not np.isfinite(state).all():
                 _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
             if progress is not None:
