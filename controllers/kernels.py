@@ -8,9 +8,9 @@ IEEE semantics), so a trial's numbers never depend on the other trials.
 
 Layout: an estimate or state is (2, ntrial, N), row 0 force (N), row 1 rate (N/s).
 The ``*_trial`` functions do one trial's arithmetic and allocate nothing: the
-batch functions loop over them (`ideal_steps`, the ideal plant's loop, calls
-those), and the apparatus's MuJoCo control callback calls them on one trial's
-rows (as a batch of one) from the physics threads.
+batch functions loop over them, and both plants' loops call them on one
+trial's rows (as a batch of one): `ideal_steps` trial after trial, the
+apparatus's MuJoCo control callback from the physics threads.
 """
 
 from __future__ import annotations
