@@ -93,16 +93,16 @@ def propagate(z_in, u, dt_s, z_out):
 
 
 @numba.njit(cache=True)
-def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
+def ideal_steps(start, gains, offset, matrix, bias, dt_s, noise, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
                 measured, estimate, estimate_rate, u, a_task, u_perp):
-    """Steps start .. start + len(v) - 1 of the ideal plant's closed loop, trial after trial.
+    """Steps start .. start + B - 1 of the ideal plant's closed loop, trial after trial.
 
     Per step: record the true state, measure, update and command
     (`update_and_command_trial`), predict (`propagate_trial`), then step the
-    plant (`propagate_trial` plus the process noise). Each trial runs on its
-    own rows copied into scratch of one trial (the apparatus's callback runs
-    the same functions the same way), and writes its samples into its own
-    contiguous rows of the trial-major outputs.
+    plant (`propagate_trial` plus the process noise). Each trial runs its
+    block of steps on its own rows copied into scratch of one trial (as the
+    apparatus's callback runs the same functions), reading its noise and
+    writing its samples in their trial-major order.
 
     Args:
       start: first step.
@@ -111,8 +111,8 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, fo
       matrix: (2, N, N + 1) command matrix.
       bias: (ntrial, N) share bias, N/s^2.
       dt_s: control period, s.
-      w: (B, 2, ntrial, N) process noise of these steps on [force (N), rate (N/s)].
-      v: (B, ntrial, N) measurement noise, N.
+      noise: (ntrial, B, 3, N) noise of these steps: process noise on force (N)
+        and rate (N/s), measurement noise (N).
       state: (2, ntrial, N) true [force (N), rate (N/s)], in and out.
       prior: (2, ntrial, N) prior estimates, in and out.
       force: (ntrial, nstep, N) out: true force at each step, N.
@@ -130,19 +130,19 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, w, v, state, prior, fo
     for t in range(ntrial):
         bias_t = bias[t:t + 1]
         z[:, 0], pri[:, 0] = state[:, t], prior[:, t]
-        for j in range(v.shape[0]):
+        for j in range(noise.shape[1]):
             k = start + j
             for i in range(n):
                 force[t, k, i], rate[t, k, i] = z[0, 0, i], z[1, 0, i]
-                meas[0, i] = z[0, 0, i] + v[j, t, i]
+                meas[0, i] = z[0, 0, i] + noise[t, j, 2, i]
                 measured[t, k, i] = meas[0, i]
             update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_t,
                                      offset[k], post, cmd, task, perp)
             propagate_trial(0, post, cmd, dt_s, pri)
             propagate_trial(0, z, cmd, dt_s, z)
             for i in range(n):
-                z[0, 0, i] += w[j, 0, t, i]
-                z[1, 0, i] += w[j, 1, t, i]
+                z[0, 0, i] += noise[t, j, 0, i]
+                z[1, 0, i] += noise[t, j, 1, i]
                 estimate[t, k, i], estimate_rate[t, k, i] = post[0, 0, i], post[1, 0, i]
                 u[t, k, i], u_perp[t, k, i] = cmd[0, i], perp[0, i]
             a_task[t, k] = task[0]

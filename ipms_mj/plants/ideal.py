@@ -41,8 +41,13 @@ class IdealPlant:
         """The plant of `config`'s law; it runs on one thread whatever `threads` says."""
         return cls(law_params(config))
 
+    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
+        """The `base.COMMON` arrays of `ntrial` trials, uninitialised."""
+        return base.common_arrays(ntrial, self.law.nstep, self.law.nagent)
+
     def simulate(self, shares: np.ndarray, noise: Noise, *,
-                 progress: Callable[[int], None] | None = None) -> base.Chunk:
+                 progress: Callable[[int], None] | None = None,
+                 out: dict[str, np.ndarray] | None = None) -> base.Chunk:
         """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
 
         A trial fails at its first step whose state is NaN or inf.
@@ -50,14 +55,14 @@ class IdealPlant:
         law = self.law
         ntrial, n = shares.shape
         ctrl = TeamController(law, shares)
-        arrays = base.common_arrays(ntrial, law.nstep, n)
+        arrays = base.outputs(self.empty, ntrial, out)
         failed_at = np.full(ntrial, -1)
         state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
         for start in range(0, law.nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, law.nstep)
-            w, v = noise.block(start, stop)
             kernels.ideal_steps(start, law.gains, law.task.offset, ctrl.matrix, ctrl.bias,
-                                law.dt_s, w, v, state, ctrl.prior, *arrays.values())
+                                law.dt_s, noise.block(start, stop), state, ctrl.prior,
+                                *arrays.values())
             if not np.isfinite(state).all():
                 _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
             if progress is not None:
