@@ -26,7 +26,7 @@ def _settings(t: np.ndarray, settings: AnalysisConfig, target_force_n: float,
               agent_names: Sequence[str], jacobian: np.ndarray | None) -> dict:
     """`analysis.summarize`'s keyword arguments for an ``analysis`` config section."""
     return {"target_force_n": target_force_n, "steady": settings.steady_s,
-            "transient": settings.transient_s, "team_output": settings.team_output.value,
+            "transient": settings.transient_s, "team_output": settings.team_output,
             "jacobian": jacobian, "filter_hz": settings.filter_hz or None,
             "drop_outliers": settings.drop_outliers,
             "outlier_threshold_n": settings.outlier_force_n, "step_window": step_window(t),

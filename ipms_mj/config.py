@@ -21,6 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from controllers import graphs
+from ipms_mj.analysis.rmse import TeamOutput
 from ipms_mj.apparatus_params import ApparatusParams
 
 
@@ -94,13 +95,6 @@ class Graph(enum.Enum):
     STAR = "star"
     ADJACENCY = "adjacency"
     """A weighted adjacency matrix given in consensus.adjacency."""
-
-
-class TeamOutput(enum.Enum):
-    """What "team output" means in the RMSE: the fingers' average or their sum."""
-
-    AVERAGE = "average"
-    SUM = "sum"
 
 
 STEP_TOLERANCE = 1e-6
