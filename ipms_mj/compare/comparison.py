@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -14,15 +14,12 @@ from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import BetweenPlants
 from ipms_mj.compare.checks import check_config
 from ipms_mj.config import Config
-from ipms_mj.engine import run_trials
+from ipms_mj.engine import Progress, run_trials
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
 
 if TYPE_CHECKING:
     from distributed import Client
-
-Progress = Callable[[int], None]
-"""Called with the number of units (trial-steps) just completed."""
 
 PLANTS = (Plant.IDEAL, Plant.APPARATUS)
 """The two plants, in the order they run and are reported."""
