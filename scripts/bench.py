@@ -11,7 +11,7 @@ the allocator reuses it afterwards). JSON keys are stable:
 - analysis_s: `ipms_mj.analysis.summarize` of that batch's true forces
   (182 x 23 001 x 4) with the config's analysis defaults, as ``ipms-mj batch``
   runs it for summary.json: steady 16-23 s, transient 2-16 s, 15 Hz filter,
-  outliers dropped, step fit 0-2 s, s.
+  outliers flagged but kept (as by default), step fit 0-2 s, s.
 - analysis_over_ideal_batch: their ratio (the analysis must stay well below
   the simulation).
 - noise_draw_s: merely drawing the same unit normals with the same per-trial
