@@ -6,31 +6,15 @@ from collections.abc import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from ipms_mj.analysis import AnalysisError, summarize, summarize_chunks
+from ipms_mj.analysis import AnalysisError, AnalysisSettings, summarize, summarize_chunks
 from ipms_mj.config import AnalysisConfig, Config
 from ipms_mj.trials import Trials
 
 FAILED_KEY = "failed_trials_excluded"
 """Key of summary.json, beside the schema: ids of the failed trials left out."""
 
-STEP_WINDOW_S = (0.0, 2.0)
+STEP_WINDOW_S = AnalysisSettings().step_window
 """Samples of the step-response fit, s (clipped to the record, so short trials work)."""
-
-
-def step_window(t: np.ndarray) -> tuple[float, float]:
-    """`STEP_WINDOW_S` clipped to the record `t` (nstep,), s."""
-    return max(STEP_WINDOW_S[0], float(t[0])), min(STEP_WINDOW_S[1], float(t[-1]))
-
-
-def _settings(t: np.ndarray, settings: AnalysisConfig, target_force_n: float,
-              agent_names: Sequence[str], jacobian: np.ndarray | None) -> dict:
-    """`analysis.summarize`'s keyword arguments for an ``analysis`` config section."""
-    return {"target_force_n": target_force_n, "steady": settings.steady_s,
-            "transient": settings.transient_s, "team_output": settings.team_output,
-            "jacobian": jacobian, "filter_hz": settings.filter_hz or None,
-            "drop_outliers": settings.drop_outliers,
-            "outlier_threshold_n": settings.outlier_force_n, "step_window": step_window(t),
-            "agent_names": agent_names}
 
 
 def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *,
@@ -50,8 +34,8 @@ def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *
     Returns:
       The summary (schema keys and extras), JSON-ready.
     """
-    return summarize(t, force, trial_ids=trial_ids,
-                     **_settings(t, settings, target_force_n, agent_names, jacobian))
+    return summarize(t, force, settings.settings(t), trial_ids=trial_ids,
+                     target_force_n=target_force_n, jacobian=jacobian, agent_names=agent_names)
 
 
 def summarize_chunks_with(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.ndarray]],
@@ -59,8 +43,8 @@ def summarize_chunks_with(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], n
                           agent_names: Sequence[str],
                           jacobian: np.ndarray | None = None) -> dict:
     """`summarize_with` over (trial_ids, force (k, nstep, nagent) N) chunks, one at a time."""
-    return summarize_chunks(t, chunks,
-                            **_settings(t, settings, target_force_n, agent_names, jacobian))
+    return summarize_chunks(t, chunks, settings.settings(t), target_force_n=target_force_n,
+                            jacobian=jacobian, agent_names=agent_names)
 
 
 def summarize_trial_chunks(t: np.ndarray,
@@ -101,9 +85,10 @@ def summarize_trial_chunks(t: np.ndarray,
                 continue
             yield (ids, force) if not failed.any() else (ids[~failed], force[~failed])
 
-    settings = _settings(t, config.analysis, config.task.target_force_n, agent_names, jacobian)
     try:
-        summary = summarize_chunks(t, kept(), **settings)
+        summary = summarize_chunks(t, kept(), config.analysis.settings(t),
+                                   target_force_n=config.task.target_force_n,
+                                   jacobian=jacobian, agent_names=agent_names)
     except AnalysisError as err:
         if seen and len(failed_ids) == seen:
             raise AnalysisError(f"all {seen} trials failed") from err

@@ -22,6 +22,7 @@ import numpy as np
 
 from controllers import graphs
 from ipms_mj.analysis.rmse import TeamOutput
+from ipms_mj.analysis.settings import AnalysisSettings
 from ipms_mj.apparatus_params import ApparatusParams
 
 
@@ -339,6 +340,9 @@ class SharesConfig:
             _fail(s, "max_draws", "an integer >= 1", self.max_draws)
 
 
+_ANALYSIS_DEFAULTS = AnalysisSettings()
+
+
 @dataclasses.dataclass(frozen=True)
 class AnalysisConfig:
     """Defaults of the analyses run on a batch (model.md sections 1 and 7).
@@ -359,12 +363,12 @@ class AnalysisConfig:
     """
 
     SECTION: ClassVar[str] = "analysis"
-    team_output: TeamOutput = TeamOutput.AVERAGE
-    steady_s: tuple[float, ...] = (16.0, 23.0)
-    transient_s: tuple[float, ...] = (2.0, 16.0)
-    filter_hz: float = 15.0
-    drop_outliers: bool = False
-    outlier_force_n: float = 1.0
+    team_output: TeamOutput = _ANALYSIS_DEFAULTS.team_output
+    steady_s: tuple[float, ...] = _ANALYSIS_DEFAULTS.steady
+    transient_s: tuple[float, ...] = _ANALYSIS_DEFAULTS.transient
+    filter_hz: float = _ANALYSIS_DEFAULTS.filter_hz
+    drop_outliers: bool = _ANALYSIS_DEFAULTS.drop_outliers
+    outlier_force_n: float = _ANALYSIS_DEFAULTS.outlier_threshold_n
 
     def __post_init__(self):
         for name in ("steady_s", "transient_s"):
@@ -373,6 +377,17 @@ class AnalysisConfig:
                 _fail(self.SECTION, name, "(start, end) with 0 <= start < end, s", list(win))
         _nonnegative(self.SECTION, "filter_hz", self.filter_hz)
         _nonnegative(self.SECTION, "outlier_force_n", self.outlier_force_n)
+
+    def settings(self, t: np.ndarray) -> AnalysisSettings:
+        """The `AnalysisSettings` of this section for trials sampled at `t` (nstep,), s.
+
+        The step window is the analysis default clipped to the record; the
+        other settings not in this section keep the analysis defaults.
+        """
+        return AnalysisSettings(
+            steady=self.steady_s, transient=self.transient_s, team_output=self.team_output,
+            filter_hz=self.filter_hz or None, drop_outliers=self.drop_outliers,
+            outlier_threshold_n=self.outlier_force_n).for_record(t)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -161,15 +161,11 @@ def bench_ideal(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, f
 def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
     """Time of `summarize` on an ideal batch, with the config's analysis section."""
     trials = runner.run(cfg, ntrial=ntrial, seed=1)
-    settings = cfg.analysis
+    settings = cfg.analysis.settings(trials.t)
 
     def summarize():
-        analysis.summarize(trials.t, trials.force, target_force_n=cfg.task.target_force_n,
-                           steady=settings.steady_s, transient=settings.transient_s,
-                           team_output=settings.team_output.value,
-                           filter_hz=settings.filter_hz or None,
-                           drop_outliers=settings.drop_outliers,
-                           outlier_threshold_n=settings.outlier_force_n,
+        analysis.summarize(trials.t, trials.force, settings,
+                           target_force_n=cfg.task.target_force_n,
                            trial_ids=trials.trial_index, agent_names=trials.agent_names)
 
     return {"analysis_s": _best(summarize, repeat)}

@@ -24,8 +24,7 @@ import time
 import numpy as np
 
 from ipms_mj import config as config_mod
-from ipms_mj.analysis import summarize
-from ipms_mj.batch_summary import step_window
+from ipms_mj.analysis import AnalysisSettings, summarize
 from ipms_mj.runner import run
 
 
@@ -47,10 +46,11 @@ def scan(variants: list[str], *, ntrial: int, seed: int) -> list[dict]:
         start = time.perf_counter()
         trials = run(cfg, ntrial=ntrial, seed=seed)
         force = trials.signals[signal]
-        summary = summarize(trials.t, force, target_force_n=cfg.task.target_force_n,
-                            steady=cfg.analysis.steady_s, transient=cfg.analysis.transient_s,
-                            team_output="average", filter_hz=cfg.analysis.filter_hz or None,
-                            step_window=step_window(trials.t))
+        summary = summarize(trials.t, force, cfg.analysis.settings(trials.t),
+                            target_force_n=cfg.task.target_force_n, team_output="average",
+                            # the analysis defaults, whatever the variant's config says:
+                            drop_outliers=AnalysisSettings.drop_outliers,
+                            outlier_threshold_n=AnalysisSettings.outlier_threshold_n)
         per_trial = np.asarray(summary["rmse"]["per_trial"])
         n = cfg.nagent
         row = {"variant": name, "set": assignments, "signal": signal, "n_trials": ntrial,

@@ -21,6 +21,7 @@ from ipms_mj.analysis.outliers import Outliers, find_outliers
 from ipms_mj.analysis.pca import PCAResult, pca, pca_from_covariance
 from ipms_mj.analysis.report import format_report
 from ipms_mj.analysis.rmse import TeamOutput, mean_and_se, rmse_per_trial
+from ipms_mj.analysis.settings import AnalysisSettings
 from ipms_mj.analysis.signals import (
     CutoffConvention,
     butterworth_sos,
@@ -46,6 +47,7 @@ from ipms_mj.analysis.ucm import (
 __all__ = [
     "SCHEMA_KEYS",
     "AnalysisError",
+    "AnalysisSettings",
     "CutoffConvention",
     "Deviations",
     "ForceData",

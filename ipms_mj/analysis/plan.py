@@ -12,8 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ipms_mj.analysis.deviations import Deviations
-from ipms_mj.analysis.errors import AnalysisError, check_choice, check_finite, check_time
+from ipms_mj.analysis.errors import AnalysisError, check_finite, check_time
 from ipms_mj.analysis.rmse import TeamOutput
+from ipms_mj.analysis.settings import AnalysisSettings
 from ipms_mj.analysis.signals import (
     CutoffConvention,
     butterworth_sos,
@@ -115,50 +116,40 @@ class Plan:
         }
 
 
-def make_plan(
-    t: np.ndarray,
-    *,
-    target_force_n: float,
-    steady: tuple[float, float] = (16.0, 23.0),
-    transient: tuple[float, float] = (2.0, 16.0),
-    team_output: TeamOutput | str = "average",
-    jacobian: np.ndarray | None = None,
-    filter_hz: float | None = 15.0,
-    filter_order: int = 2,
-    cutoff_convention: CutoffConvention | str = "single_pass",
-    drop_outliers: bool = False,
-    outlier_threshold_n: float = 1.0,
-    pca_deviations: Deviations | str = "pooled",
-    step_window: tuple[float, float] = (0.0, 2.0),
-    step_fit_rate_hz: float = 200.0,
-    agent_names: Sequence[str] | None = None,
-    series: bool = False,
-) -> Plan:
-    """Check `summarize`'s arguments (all but the forces and trial ids) into a `Plan`.
+def make_plan(t: np.ndarray, settings: AnalysisSettings, *, target_force_n: float,
+              jacobian: np.ndarray | None = None, agent_names: Sequence[str] | None = None,
+              series: bool = False) -> Plan:
+    """Check `settings` against the time base `t` (nstep,), s, into a `Plan`.
 
-    The arguments are `summarize`'s, with the same meanings and defaults.
+    Args:
+      t: (nstep,) uniform sample times, s.
+      settings: the analyses' windows, filter, choices and thresholds.
+      target_force_n: per-finger target y_t, N.
+      jacobian: (m, nagent) task Jacobian; None for total force.
+      agent_names: (nagent,) finger names; None for f0, f1, ...
+      series: whether to return the across-trials UCM series.
 
     Raises:
-      AnalysisError: naming the argument, for a bad time base, window, choice,
-        number or filter. The Jacobian is checked when the number of fingers
-        is known (`Plan.subspaces`).
+      AnalysisError: naming the argument, for a bad time base, window, number
+        or filter. The Jacobian is checked when the number of fingers is known
+        (`Plan.subspaces`).
     """
     fs_hz = check_time(t, np.size(t))
     t = np.asarray(t, dtype=np.float64)
-    convention = check_choice(CutoffConvention, cutoff_convention, name="cutoff_convention")
-    sos = None if filter_hz is None else butterworth_sos(
-        fs_hz, cutoff_hz=filter_hz, order=filter_order, convention=convention)
+    sos = None if settings.filter_hz is None else butterworth_sos(
+        fs_hz, cutoff_hz=settings.filter_hz, order=settings.filter_order,
+        convention=settings.cutoff_convention)
     return Plan(
         t=t, fs_hz=fs_hz, target_force_n=check_finite(target_force_n, name="target_force_n"),
-        steady=steady, transient=transient, step_window=step_window,
-        steady_sl=window_slice(t, steady, name="steady"),
-        transient_sl=window_slice(t, transient, name="transient"),
-        step_sl=window_slice(t, step_window, name="step_window"),
-        team_output=check_choice(TeamOutput, team_output, name="team_output"),
-        jacobian=jacobian, filter_hz=filter_hz, filter_order=filter_order,
-        cutoff_convention=convention, sos=sos, drop_outliers=bool(drop_outliers),
-        outlier_threshold_n=check_finite(outlier_threshold_n, name="outlier_threshold_n"),
-        pca_deviations=check_choice(Deviations, pca_deviations, name="pca_deviations"),
-        step_fit_rate_hz=check_finite(step_fit_rate_hz, name="step_fit_rate_hz", positive=True),
+        steady=settings.steady, transient=settings.transient,
+        step_window=settings.step_window,
+        steady_sl=window_slice(t, settings.steady, name="steady"),
+        transient_sl=window_slice(t, settings.transient, name="transient"),
+        step_sl=window_slice(t, settings.step_window, name="step_window"),
+        team_output=settings.team_output, jacobian=jacobian, filter_hz=settings.filter_hz,
+        filter_order=settings.filter_order, cutoff_convention=settings.cutoff_convention,
+        sos=sos, drop_outliers=settings.drop_outliers,
+        outlier_threshold_n=settings.outlier_threshold_n,
+        pca_deviations=settings.pca_deviations, step_fit_rate_hz=settings.step_fit_rate_hz,
         agent_names=agent_names, series=bool(series),
     )

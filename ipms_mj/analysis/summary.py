@@ -12,6 +12,7 @@ is NaN; dVz is ``None`` when dV sits exactly at a bound (dVz = +-inf).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -23,6 +24,7 @@ from ipms_mj.analysis.estimators import share_covariance
 from ipms_mj.analysis.pca import PCAResult, pca_from_covariance
 from ipms_mj.analysis.plan import Plan, make_plan
 from ipms_mj.analysis.rmse import mean_and_se
+from ipms_mj.analysis.settings import AnalysisSettings
 from ipms_mj.analysis.ucm import (
     Subspaces,
     UCMResult,
@@ -38,8 +40,10 @@ _UCM_KEYS = ("v_ucm", "v_ort", "v_tot", "dv", "dvz")
 _PCA_KEYS = ("explained_variance_pct", "angle_deg")
 
 
-def summarize(t: np.ndarray, force: np.ndarray, *, trial_ids: Sequence[int] | None = None,
-              **settings) -> dict:
+def summarize(t: np.ndarray, force: np.ndarray, settings: AnalysisSettings | None = None, *,
+              trial_ids: Sequence[int] | None = None, target_force_n: float,
+              jacobian: np.ndarray | None = None, agent_names: Sequence[str] | None = None,
+              series: bool = False, **overrides) -> dict:
     """Run every analysis of model.md section 7 on one batch of trials.
 
     Order: check the input, low-pass filter, flag (and optionally drop)
@@ -52,12 +56,15 @@ def summarize(t: np.ndarray, force: np.ndarray, *, trial_ids: Sequence[int] | No
       force: (ntrial, nstep, nagent) finger forces, N. With one trial the
         statistics across trials (across-trials and trial-mean UCM and PCA, the
         RMSE's standard error, the step fit's SDs) are None (null in JSON).
+      settings: windows (s), filter, team output, outlier rule, PCA deviations,
+        step-fit rate; default `AnalysisSettings()` (THE defaults).
       trial_ids: (ntrial,) trial labels for the report; default 0..ntrial-1.
-      **settings: the keyword arguments of `ipms_mj.analysis.plan.make_plan`
-        (target_force_n, the windows steady / transient / step_window in s,
-        team_output, jacobian, filter_hz / filter_order / cutoff_convention,
-        drop_outliers / outlier_threshold_n, pca_deviations, step_fit_rate_hz,
-        agent_names, series), with its defaults.
+      target_force_n: per-finger target y_t, N.
+      jacobian: (m, nagent) task Jacobian; None for total force.
+      agent_names: (nagent,) finger names; None for f0, f1, ...
+      series: whether to return the across-trials UCM series (``series`` key).
+      **overrides: `AnalysisSettings` fields replacing those of `settings`
+        (the keyword form, e.g. ``steady=(16.0, 23.0)``).
 
     Returns:
       A JSON-serialisable dict with the `SCHEMA_KEYS` and the extras.
@@ -70,11 +77,16 @@ def summarize(t: np.ndarray, force: np.ndarray, *, trial_ids: Sequence[int] | No
     force = check_force(force)
     check_time(t, force.shape[1])
     ids = list(range(force.shape[0])) if trial_ids is None else trial_ids
-    return summarize_chunks(t, [(ids, force)], **settings)
+    return summarize_chunks(t, [(ids, force)], settings, target_force_n=target_force_n,
+                            jacobian=jacobian, agent_names=agent_names, series=series,
+                            **overrides)
 
 
 def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.ndarray]],
-                     **settings) -> dict:
+                     settings: AnalysisSettings | None = None, *, target_force_n: float,
+                     jacobian: np.ndarray | None = None,
+                     agent_names: Sequence[str] | None = None, series: bool = False,
+                     **overrides) -> dict:
     """`summarize` of the concatenated chunks, in one pass, one chunk in memory at a time.
 
     Memory: one chunk plus O(steady samples x nagent + ntrial x nagent), not
@@ -85,7 +97,12 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
       t: (nstep,) uniform sample times, s.
       chunks: (trial_ids (k,), force (k, nstep, nagent) in N) pairs, in trial
         order; k may differ between chunks.
-      **settings: `summarize`'s keyword arguments other than trial_ids.
+      settings: as `summarize`.
+      target_force_n: as `summarize`, N.
+      jacobian: as `summarize`.
+      agent_names: as `summarize`.
+      series: as `summarize`.
+      **overrides: as `summarize`.
 
     Returns:
       The same dict as `summarize` on the concatenation.
@@ -93,7 +110,9 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
     Raises:
       AnalysisError: as `summarize`; bad settings before any chunk is read.
     """
-    plan = make_plan(t, **settings)
+    settings = dataclasses.replace(settings or AnalysisSettings(), **overrides)
+    plan = make_plan(t, settings, target_force_n=target_force_n, jacobian=jacobian,
+                     agent_names=agent_names, series=series)
     acc, sub = None, None
     for number, chunk in enumerate(chunks):
         ids, force = _checked_chunk(plan, number, *chunk)
