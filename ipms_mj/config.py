@@ -21,8 +21,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from controllers import graphs
+from ipms_mj.analysis.errors import AnalysisError
 from ipms_mj.analysis.rmse import TeamOutput
 from ipms_mj.analysis.settings import AnalysisSettings
+from ipms_mj.analysis.signals import butterworth_sos, window_slice
 from ipms_mj.apparatus_params import ApparatusParams
 
 
@@ -388,6 +390,30 @@ class AnalysisConfig:
             steady=self.steady_s, transient=self.transient_s, team_output=self.team_output,
             filter_hz=self.filter_hz or None, drop_outliers=self.drop_outliers,
             outlier_threshold_n=self.outlier_force_n).for_record(t)
+
+    def check_trials(self, trial: TrialConfig) -> None:
+        """Fail unless these analyses can run on trials of `trial`.
+
+        The windows must lie within a trial and the filter's cut-off below the
+        Nyquist rate (checked before a simulation whose summary comes after it).
+
+        Raises:
+          ConfigError: naming the key, the allowed range and the value.
+        """
+        t = np.arange(trial.nstep) * trial.dt_s
+        for key in ("steady_s", "transient_s"):
+            try:
+                window_slice(t, getattr(self, key), name=f"{self.SECTION}.{key}")
+            except AnalysisError as err:
+                raise ConfigError(
+                    f"{err} (trials of trial.duration_s = {trial.duration_s:g} s at "
+                    f"trial.control_rate_hz = {trial.control_rate_hz:g}; set it with --set "
+                    f"{self.SECTION}.{key}=[START,END])") from None
+        try:
+            if self.filter_hz:
+                butterworth_sos(trial.control_rate_hz, cutoff_hz=self.filter_hz)
+        except AnalysisError as err:
+            raise ConfigError(f"{self.SECTION}.filter_hz: {err} (0 turns the filter off)") from None
 
 
 @dataclasses.dataclass(frozen=True)

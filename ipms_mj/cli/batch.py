@@ -28,7 +28,6 @@ from ipms_mj.cli.common import (
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
 from ipms_mj.cli.runs import exit_status, run_progress, write_run_json, write_summary
-from ipms_mj.compare.checks import check_analysis_settings
 
 
 def batch_parser(sub: argparse._SubParsersAction) -> None:
@@ -114,7 +113,7 @@ def batch(args: argparse.Namespace) -> int:
     """Run ``batch``: many trials, their files, summary and optional recording."""
     _check_args(args)
     cfg = resolve_config(args)
-    check_analysis_settings(cfg)  # summary.json is written after the simulation
+    cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
     rrd_ids = _rrd_trial_ids(args)
     out = runinfo.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)

@@ -9,7 +9,6 @@ from ipms_mj import theory
 from ipms_mj.atomic import write_json
 from ipms_mj.cli.analyze import _check_json_out  # noqa: PLC2701 (the same --json check)
 from ipms_mj.cli.common import InputError, config_args, resolve_config
-from ipms_mj.compare.checks import check_analysis_settings
 
 DEFAULT_TRIALS = 182
 """K of the default: the paper's number of trials."""
@@ -36,7 +35,7 @@ def predict(args: argparse.Namespace) -> int:
         raise InputError(f"--trials: must be an integer >= 2, got {args.trials}")
     _check_json_out(args.json)
     cfg = resolve_config(args)
-    check_analysis_settings(cfg)
+    cfg.analysis.check_trials(cfg.trial)
     result = theory.predict(cfg, ntrial=args.trials)
     print(format_table(result))
     if args.json is not None:

@@ -24,7 +24,6 @@ from ipms_mj.cli.common import (
     write_recording,
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
-from ipms_mj.compare.checks import check_analysis_settings
 from ipms_mj.runner import Plant, run
 
 
@@ -112,7 +111,7 @@ def run_progress(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int) 
 def simulate(args: argparse.Namespace) -> int:
     """Run ``simulate``: one trial, its files, summary and recording."""
     cfg = resolve_config(args)
-    check_analysis_settings(cfg)  # summary.json is written after the simulation
+    cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
     out = runinfo.start(args)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     live = live_view(args, rrd)
