@@ -44,6 +44,17 @@ class ClusterError(Exception):
     """The Dask scheduler given cannot be reached (before any work)."""
 
 
+WORKER_MALLOC_TRIM_KEY = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+"""Dask config key of the MALLOC_TRIM_THRESHOLD_ its nannies give workers; None: not set.
+
+Dask sets it (65536) so that workers hand freed memory back to the OS; setting it
+also turns off glibc's dynamic mmap threshold, so every chunk's arrays come from
+fresh pages that fault in again (slow on this VM). Unset for the local cluster:
+1 worker over in-process, `dask_overhead` in scripts/bench.py, went from 0.75 to
+0.93 (182 ideal trials x 23 s, chunks of 16). A chunk's arrays are freed before
+the next chunk either way. docs/scaling.md says how to unset it on a cluster.
+"""
+
 CONNECT_TIMEOUT_S = 10
 """How long `dask_client` tries to reach a scheduler, s."""
 
@@ -76,8 +87,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None
         with client:
             yield client
         return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as local, \
+    import dask  # noqa: PLC0415 (with distributed)
+
+    with dask.config.set({WORKER_MALLOC_TRIM_KEY: None}), \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                         dashboard_address=None, silence_logs=logging.ERROR) as local, \
             Client(local) as client:
         yield client
 
