@@ -18,7 +18,9 @@ Measured on the project's 2-core machine, 182 ideal trials x 23 s: the
 simulation 2.4 s, ``Trials.save`` 2.7 s, the summary 1.4 s, so writing and
 analysis take about 1.6 times the ideal simulation (1.1 + 0.6, split so in
 `SAVE_SHARE`). On the apparatus, whose simulation is ~20x slower, the bar
-simply finishes faster than it predicted.
+simply finishes faster than it predicted. A ``batch`` into ``trials.zarr`` writes
+its chunks beside the simulation and gives these units to the summary's pass
+over the chunks.
 """
 SAVE_SHARE = 1.0 / 1.6
 """Part of `WRITE_UNITS_PER_STEP` that ``Trials.save`` takes (the rest: the summary)."""
