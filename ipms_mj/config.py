@@ -1,15 +1,22 @@
-"""Configuration: frozen, self-validating dataclasses; TOML in and out; ``--set``.
+"""Configuration: the sections each package owns, composed; TOML in and out; ``--set``.
 
-Every number that model.md leaves open is a field here, documented where it is
-defined. Dotted keys (``consensus.eta``) name ``section.field``; they are what
-``ipms-mj config show`` prints and what ``--set`` accepts. A bad value raises
-`ConfigError` with one line naming the key, the allowed range and the value.
+Every number that model.md leaves open is a field of a frozen, self-checking
+section, documented where it is defined: the law's (task, consensus, noise,
+estimation) in `controllers.settings`, the analyses' in
+`ipms_mj.analysis.settings`, the apparatus's in `ipms_mj.plants.params`, and
+here the run's own (trial, agents, shares, recording). This module composes
+them (`_SECTIONS`, `Config`), checks what spans sections, reads and writes TOML
+and parses ``--set``. Dotted keys (``consensus.eta``) name ``section.field``;
+they are what ``ipms-mj config show`` prints and what ``--set`` accepts. A bad
+value raises `ConfigError` (`controllers.checks`) with one line naming the
+key, the allowed range and the value.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import sys
 import tomllib
@@ -20,84 +27,27 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import graphs
-from ipms_mj.analysis.errors import AnalysisError
-from ipms_mj.analysis.rmse import TeamOutput
-from ipms_mj.analysis.settings import AnalysisSettings
-from ipms_mj.analysis.signals import butterworth_sos, window_slice
-from ipms_mj.apparatus_params import ApparatusParams
+from controllers import checks, graphs
+from controllers.checks import CheckError, ConfigError
+from controllers.law import LawParams
+from controllers.settings import (
+    ConsensusConfig,
+    DesiredForm,
+    Discretization,
+    EstimationConfig,
+    Graph,
+    NoiseConfig,
+    TaskConfig,
+)
+from ipms_mj.analysis.settings import AnalysisConfig
+from ipms_mj.plants.params import ApparatusParams
 
-
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown or out of range."""
-
-
-def _fail(section: str, name: str, allowed: str, got: Any) -> typing.NoReturn:
-    raise ConfigError(f"{section}.{name}: must be {allowed}, got {got!r}")
-
-
-def _positive(section: str, name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        _fail(section, name, "a finite number > 0", value)
-
-
-def _nonnegative(section: str, name: str, value: float) -> None:
-    if not (math.isfinite(value) and value >= 0):
-        _fail(section, name, "a finite number >= 0", value)
-
-
-def _matrix(section: str, name: str, value, shape: tuple[int, int] | None = None) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        _fail(section, name, "a matrix of numbers", value)
-    if arr.ndim != 2 or (shape is not None and arr.shape != shape):
-        want = f"a {shape[0]}x{shape[1]} matrix" if shape else "a square matrix"
-        _fail(section, name, want, value)
-    if not np.all(np.isfinite(arr)):
-        _fail(section, name, "finite", value)
-    return arr
-
-
-def _spd(section: str, name: str, value, *, semi: bool = False) -> None:
-    arr = _matrix(section, name, value)
-    if arr.shape[0] != arr.shape[1]:
-        _fail(section, name, "a square matrix", value)
-    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
-        _fail(section, name, "symmetric", value)
-    eig_min = float(np.linalg.eigvalsh(arr).min())
-    if (eig_min < 0) if semi else (eig_min <= 0):
-        kind = "positive semi-definite" if semi else "positive definite"
-        _fail(section, name, f"{kind} (smallest eigenvalue {eig_min:.3g})", value)
-
-
-class Discretization(enum.Enum):
-    """How the continuous process-noise covariance Q becomes a per-step one."""
-
-    VAN_LOAN = "van_loan"
-    """Exact: Q_d = int_0^dt e^{A s} Q e^{A^T s} ds (Van Loan), Q a white-noise intensity."""
-    EULER = "euler"
-    """First order: Q_d = Q dt (the white-noise-intensity reading, cross terms dropped)."""
-
-
-class DesiredForm(enum.Enum):
-    """Where the desired 2nd-order response comes from."""
-
-    MATRICES = "matrices"
-    """The printed A_d, B_d (task.a_d, task.b_d)."""
-    ZETA_WN = "zeta_wn"
-    """A_d = [[0, 1], [-wn^2, -2 zeta wn]], B_d = [0, wn^2] from task.zeta, task.omega_n_rad_s."""
-
-
-class Graph(enum.Enum):
-    """Interaction graph of the consensus law (undirected, connected)."""
-
-    COMPLETE = "complete"
-    RING = "ring"
-    PATH = "path"
-    STAR = "star"
-    ADJACENCY = "adjacency"
-    """A weighted adjacency matrix given in consensus.adjacency."""
+__all__ = [
+    "AgentsConfig", "AnalysisConfig", "ApparatusParams", "Config", "ConfigError",
+    "ConsensusConfig", "DesiredForm", "Discretization", "EstimationConfig", "Graph",
+    "NoiseConfig", "RecordingConfig", "SharesConfig", "TaskConfig", "TrialConfig", "from_dict",
+    "from_toml", "law_params", "load", "parse_set", "process_cov", "toml_value",
+]
 
 
 STEP_TOLERANCE = 1e-6
@@ -123,17 +73,17 @@ class TrialConfig:
     control_rate_hz: float = 1000.0
 
     def __post_init__(self):
-        _positive(self.SECTION, "control_rate_hz", self.control_rate_hz)
-        if not (math.isfinite(self.duration_s) and self.duration_s >= 1.0 / self.control_rate_hz):
-            _fail(self.SECTION, "duration_s",
-                  f">= one control step ({1.0 / self.control_rate_hz:g} s)", self.duration_s)
-        steps = self.duration_s * self.control_rate_hz
+        s, rate = self.SECTION, checks.positive("control_rate_hz", self.control_rate_hz,
+                                                section=self.SECTION)
+        if not (math.isfinite(self.duration_s) and self.duration_s >= 1.0 / rate):
+            checks.fail("duration_s", f">= one control step ({1.0 / rate:g} s)",
+                        self.duration_s, section=s)
+        steps = self.duration_s * rate
         if abs(steps - round(steps)) > STEP_TOLERANCE:
-            _fail(self.SECTION, "duration_s",
-                  f"a whole number of control steps of {1.0 / self.control_rate_hz:g} s "
-                  f"(trial.control_rate_hz = {self.control_rate_hz:g}), e.g. "
-                  f"{math.floor(steps) / self.control_rate_hz:g} or "
-                  f"{math.ceil(steps) / self.control_rate_hz:g}", self.duration_s)
+            checks.fail("duration_s",
+                        f"a whole number of control steps of {1.0 / rate:g} s "
+                        f"(trial.control_rate_hz = {rate:g}), e.g. {math.floor(steps) / rate:g} "
+                        f"or {math.ceil(steps) / rate:g}", self.duration_s, section=s)
 
     @property
     def dt_s(self) -> float:
@@ -162,136 +112,10 @@ class AgentsConfig:
 
     def __post_init__(self):
         if len(self.names) < 2:
-            _fail(self.SECTION, "names", "at least 2 names", list(self.names))
+            checks.fail("names", "at least 2 names", list(self.names), section=self.SECTION)
         if len(set(self.names)) != len(self.names) or not all(self.names):
-            _fail(self.SECTION, "names", "distinct non-empty names", list(self.names))
-
-
-@dataclasses.dataclass(frozen=True)
-class TaskConfig:
-    """Target and desired team response (model.md section 4), task-level law design.
-
-    Attributes:
-      target_force_n: per-finger target y_t, N; the team's average should reach
-        it (20 N combined for 4 fingers).
-      desired_form: `DesiredForm`: the printed matrices (paper preset) or
-        (zeta, wn).
-      a_d: desired A_d in companion form [[0, 1], [-a0, -a1]], 1/s^2 and 1/s.
-        Printed in the source: [[0, 1], [-82, -13.04]] (wn = 9.055 rad/s,
-        zeta = 0.720).
-      b_d: desired B_d = [0, b], 1/s^2; printed 82.004 (so the printed
-        response's DC gain is 82.004/82, not exactly 1).
-      zeta: damping ratio, used when desired_form = "zeta_wn" (fit: 0.72).
-      omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
-      q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the
-        source gives none, I_2 is the default.
-    """
-
-    SECTION: ClassVar[str] = "task"
-    target_force_n: float = 5.0
-    desired_form: DesiredForm = DesiredForm.MATRICES
-    a_d: tuple[tuple[float, ...], ...] = ((0.0, 1.0), (-82.0, -13.04))
-    b_d: tuple[float, ...] = (0.0, 82.004)
-    zeta: float = 0.72
-    omega_n_rad_s: float = 9.32
-    q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
-
-    def __post_init__(self):
-        s = self.SECTION
-        if not math.isfinite(self.target_force_n):
-            _fail(s, "target_force_n", "finite", self.target_force_n)
-        a_d = _matrix(s, "a_d", self.a_d, (2, 2))
-        if a_d[0, 0] != 0.0 or a_d[0, 1] != 1.0:
-            _fail(s, "a_d", "companion form [[0, 1], [-a0, -a1]] (first row [0, 1])",
-                  self.a_d)
-        if self.desired_form is DesiredForm.MATRICES and np.linalg.eigvals(a_d).real.max() >= 0:
-            _fail(s, "a_d", "Hurwitz (a0 > 0 and a1 > 0)", self.a_d)
-        b_d = np.array(self.b_d, dtype=float)
-        if b_d.shape != (2,) or b_d[0] != 0.0 or not np.all(np.isfinite(b_d)):
-            _fail(s, "b_d", "[0, b] with b finite", self.b_d)
-        _positive(s, "zeta", self.zeta)
-        _positive(s, "omega_n_rad_s", self.omega_n_rad_s)
-        _matrix(s, "q_task", self.q_task, (2, 2))
-        _spd(s, "q_task", self.q_task)
-
-    def desired_matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A_d (2, 2), B_d (2,)) of the desired response, per `desired_form`."""
-        if self.desired_form is DesiredForm.ZETA_WN:
-            wn, zeta = self.omega_n_rad_s, self.zeta
-            return (np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]]),
-                    np.array([0.0, wn * wn]))
-        return np.array(self.a_d, dtype=float), np.array(self.b_d, dtype=float)
-
-
-@dataclasses.dataclass(frozen=True)
-class ConsensusConfig:
-    """Inter-agent (consensus) law.
-
-    Attributes:
-      eta: rate gain eta = 1/tau > 0, 1/s; paper 7.41 (tau = 135 ms).
-      graph: `Graph`: "complete" (the source's), "ring", "path", "star"
-        (centre: agent 0) or "adjacency" (the matrix below).
-      adjacency: weighted adjacency matrix (N x N, symmetric, >= 0, zero
-        diagonal, connected), used when graph = "adjacency".
-    """
-
-    SECTION: ClassVar[str] = "consensus"
-    eta: float = 7.41
-    graph: Graph = Graph.COMPLETE
-    adjacency: tuple[tuple[float, ...], ...] = ()
-
-    def __post_init__(self):
-        _positive(self.SECTION, "eta", self.eta)
-        if self.graph is Graph.ADJACENCY and not self.adjacency:
-            _fail(self.SECTION, "adjacency", "an N x N matrix when graph = 'adjacency'", [])
-
-
-@dataclasses.dataclass(frozen=True)
-class NoiseConfig:
-    """Process (motor) and measurement (sensory) noise, model.md section 2.
-
-    The same Q and R are the Kalman filters' model.
-
-    Attributes:
-      enabled: draw the noises; false gives the noise-free runs of the
-        theorems (the filters keep Q and R as their design model).
-      process_var: q in Q = q I_2, the continuous-time covariance (intensity)
-        of the process noise on [force, rate], paper 0.095.
-      measurement_var: R, the per-sample variance of the measured force at
-        the control rate, N^2; paper 2.24. Must be > 0 (the filter divides by it).
-      discretization: `Discretization` of Q: "van_loan" (default, exact for
-        white noise of intensity Q) or "euler" (Q dt).
-    """
-
-    SECTION: ClassVar[str] = "noise"
-    enabled: bool = True
-    process_var: float = 0.095
-    measurement_var: float = 2.24
-    discretization: Discretization = Discretization.VAN_LOAN
-
-    def __post_init__(self):
-        _nonnegative(self.SECTION, "process_var", self.process_var)
-        _positive(self.SECTION, "measurement_var", self.measurement_var)
-
-
-@dataclasses.dataclass(frozen=True)
-class EstimationConfig:
-    """Kalman filter start, model.md section 3.
-
-    Attributes:
-      p0: initial covariance P(0) of [force, rate], N^2 and (N/s)^2 (source:
-        not given). Default I_2: the trial starts at rest with zhat(0) = 0, and
-        one N^2 is a loose bound on the pre-trial offset; the rate gain still
-        differs from its steady state by 51 % at 1 s and 5.6 % at 2 s
-        (docs/model.md).
-    """
-
-    SECTION: ClassVar[str] = "estimation"
-    p0: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
-
-    def __post_init__(self):
-        _matrix(self.SECTION, "p0", self.p0, (2, 2))
-        _spd(self.SECTION, "p0", self.p0, semi=True)
+            checks.fail("names", "distinct non-empty names", list(self.names),
+                        section=self.SECTION)
 
 
 PAPER_SHARE_COVARIANCE = (
@@ -332,88 +156,14 @@ class SharesConfig:
         fixed = np.array(self.fixed, dtype=float)
         if fixed.size:
             if fixed.ndim != 1 or not np.all((fixed >= 0) & (fixed <= 1)):
-                _fail(s, "fixed", "shares each in [0, 1]", list(self.fixed))
+                checks.fail("fixed", "shares each in [0, 1]", list(self.fixed), section=s)
             if abs(fixed.sum() - 1.0) > SHARE_SUM_TOLERANCE:
-                _fail(s, "fixed", f"shares summing to 1 (+- {SHARE_SUM_TOLERANCE:g})",
-                      list(self.fixed))
-        _matrix(s, "covariance", self.covariance)
-        _spd(s, "covariance", self.covariance)
+                checks.fail("fixed", f"shares summing to 1 (+- {SHARE_SUM_TOLERANCE:g})",
+                            list(self.fixed), section=s)
+        checks.matrix("covariance", self.covariance, section=s)
+        checks.spd("covariance", self.covariance, section=s)
         if self.max_draws < 1:
-            _fail(s, "max_draws", "an integer >= 1", self.max_draws)
-
-
-_ANALYSIS_DEFAULTS = AnalysisSettings()
-
-
-@dataclasses.dataclass(frozen=True)
-class AnalysisConfig:
-    """Defaults of the analyses run on a batch (model.md sections 1 and 7).
-
-    Attributes:
-      team_output: `TeamOutput`: the RMSE's team output, "average" (compared
-        with y_t) or "sum" (compared with N y_t).
-      steady_s: steady-state window (start, end), s.
-      transient_s: transient window (start, end), s.
-      filter_hz: zero-phase Butterworth low-pass cut-off applied before the
-        analyses, Hz; 0 disables it.
-      drop_outliers: drop trials in which some finger's mean force is below
-        outlier_force_n (the study dropped 28 of 210 trials so). Off by
-        default, like ``analyze``'s ``--drop-outliers``, so that a batch's
-        summary.json equals ``analyze`` on its trials.npz; outliers are
-        reported either way.
-      outlier_force_n: the outlier threshold, N (20 % of the per-finger average).
-    """
-
-    SECTION: ClassVar[str] = "analysis"
-    team_output: TeamOutput = _ANALYSIS_DEFAULTS.team_output
-    steady_s: tuple[float, ...] = _ANALYSIS_DEFAULTS.steady
-    transient_s: tuple[float, ...] = _ANALYSIS_DEFAULTS.transient
-    filter_hz: float = _ANALYSIS_DEFAULTS.filter_hz
-    drop_outliers: bool = _ANALYSIS_DEFAULTS.drop_outliers
-    outlier_force_n: float = _ANALYSIS_DEFAULTS.outlier_threshold_n
-
-    def __post_init__(self):
-        for name in ("steady_s", "transient_s"):
-            win = getattr(self, name)
-            if len(win) != 2 or not (0 <= win[0] < win[1]):
-                _fail(self.SECTION, name, "(start, end) with 0 <= start < end, s", list(win))
-        _nonnegative(self.SECTION, "filter_hz", self.filter_hz)
-        _nonnegative(self.SECTION, "outlier_force_n", self.outlier_force_n)
-
-    def settings(self, t: np.ndarray) -> AnalysisSettings:
-        """The `AnalysisSettings` of this section for trials sampled at `t` (nstep,), s.
-
-        The step window is the analysis default clipped to the record; the
-        other settings not in this section keep the analysis defaults.
-        """
-        return AnalysisSettings(
-            steady=self.steady_s, transient=self.transient_s, team_output=self.team_output,
-            filter_hz=self.filter_hz or None, drop_outliers=self.drop_outliers,
-            outlier_threshold_n=self.outlier_force_n).for_record(t)
-
-    def check_trials(self, trial: TrialConfig) -> None:
-        """Fail unless these analyses can run on trials of `trial`.
-
-        The windows must lie within a trial and the filter's cut-off below the
-        Nyquist rate (checked before a simulation whose summary comes after it).
-
-        Raises:
-          ConfigError: naming the key, the allowed range and the value.
-        """
-        t = np.arange(trial.nstep) * trial.dt_s
-        for key in ("steady_s", "transient_s"):
-            try:
-                window_slice(t, getattr(self, key), name=f"{self.SECTION}.{key}")
-            except AnalysisError as err:
-                raise ConfigError(
-                    f"{err} (trials of trial.duration_s = {trial.duration_s:g} s at "
-                    f"trial.control_rate_hz = {trial.control_rate_hz:g}; set it with --set "
-                    f"{self.SECTION}.{key}=[START,END])") from None
-        try:
-            if self.filter_hz:
-                butterworth_sos(trial.control_rate_hz, cutoff_hz=self.filter_hz)
-        except AnalysisError as err:
-            raise ConfigError(f"{self.SECTION}.filter_hz: {err} (0 turns the filter off)") from None
+            checks.fail("max_draws", "an integer >= 1", self.max_draws, section=s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -429,7 +179,7 @@ class RecordingConfig:
     display_rate_hz: float = 100.0
 
     def __post_init__(self):
-        _positive(self.SECTION, "display_rate_hz", self.display_rate_hz)
+        checks.positive("display_rate_hz", self.display_rate_hz, section=self.SECTION)
 
 
 _SECTIONS = {
@@ -464,37 +214,50 @@ class Config:
     def __post_init__(self):
         n = self.nagent
         if self.shares.fixed and len(self.shares.fixed) != n:
-            _fail("shares", "fixed", f"{n} shares (one per agent)", list(self.shares.fixed))
+            checks.fail("fixed", f"{n} shares (one per agent)", list(self.shares.fixed),
+                        section="shares")
         if np.shape(self.shares.covariance) != (n, n):
             if self.shares.covariance == PAPER_SHARE_COVARIANCE:
                 raise ConfigError(
                     f"shares.covariance: the default is the paper's 4x4 C_m, for 4 agents; "
                     f"agents.names has {n}: set shares.covariance to a {n}x{n} symmetric "
                     "positive-definite matrix")
-            _fail("shares", "covariance", f"a {n}x{n} matrix", self.shares.covariance)
-        if self.consensus.graph is Graph.ADJACENCY:
-            adj = _matrix("consensus", "adjacency", self.consensus.adjacency, (n, n))
+            checks.fail("covariance", f"a {n}x{n} matrix", self.shares.covariance,
+                        section="shares")
+        self._check_graph(n)
+
+    def _check_graph(self, n: int) -> None:
+        """The consensus graph against the number of agents `n`."""
+        consensus = self.consensus
+        if consensus.graph is Graph.ADJACENCY:
+            adj = checks.matrix("adjacency", consensus.adjacency, (n, n), section="consensus")
             if not np.array_equal(adj, adj.T) or np.any(adj < 0) or np.any(np.diag(adj) != 0):
-                _fail("consensus", "adjacency",
-                      "symmetric, >= 0, with a zero diagonal", self.consensus.adjacency)
-        if self.consensus.graph is Graph.RING and n < 3:
-            _fail("consensus", "graph", "complete, path or star for N < 3", "ring")
+                checks.fail("adjacency", "symmetric, >= 0, with a zero diagonal",
+                            consensus.adjacency, section="consensus")
+        if consensus.graph is Graph.RING and n < 3:
+            checks.fail("graph", "complete, path or star for N < 3", "ring", section="consensus")
         if not graphs.is_connected(self.adjacency()):
-            _fail("consensus", "adjacency", "a connected graph (the theorems need it)",
-                  self.consensus.adjacency)
+            checks.fail("adjacency", "a connected graph (the theorems need it)",
+                        consensus.adjacency, section="consensus")
 
     @property
     def nagent(self) -> int:
         """Number of agents N."""
         return len(self.agents.names)
 
+    def check_analysis(self) -> None:
+        """Fail unless the ``analysis`` section can run on trials of the ``trial`` section.
+
+        Raises:
+          ConfigError: naming the key, the allowed range and the value
+          (`AnalysisConfig.check_trials`).
+        """
+        self.analysis.check_trials(duration_s=self.trial.duration_s,
+                                   control_rate_hz=self.trial.control_rate_hz)
+
     def adjacency(self) -> np.ndarray:
         """(N, N) adjacency matrix of the interaction graph."""
-        n, graph = self.nagent, self.consensus.graph
-        if graph is Graph.ADJACENCY:
-            return np.array(self.consensus.adjacency, dtype=float)
-        return {Graph.COMPLETE: graphs.complete, Graph.RING: graphs.ring,
-                Graph.PATH: graphs.path, Graph.STAR: graphs.star}[graph](n)
+        return self.consensus.adjacency_matrix(self.nagent)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain nested dict (enums as their values, tuples as lists)."""
@@ -510,6 +273,22 @@ class Config:
             lines.extend(f"{key} = {toml_value(value)}" for key, value in values.items())
             lines.append("")
         return "\n".join(lines)
+
+
+def process_cov(config: Config) -> np.ndarray:
+    """Per-step process-noise covariance Q_d (2, 2) on [force, rate] of `config`."""
+    return config.noise.process_cov(config.trial.dt_s)
+
+
+@functools.lru_cache(maxsize=16)
+def law_params(config: Config) -> LawParams:
+    """The law of `config` (cached: the gain recursion is run once per config)."""
+    a_d, b_d = config.task.desired_matrices()
+    return LawParams.build(
+        dt_s=config.trial.dt_s, nstep=config.trial.nstep, a_d=a_d, b_d=b_d,
+        q_task=np.array(config.task.q_task), target_force_n=config.task.target_force_n,
+        eta=config.consensus.eta, adjacency=config.adjacency(), q_d=process_cov(config),
+        measurement_var=config.noise.measurement_var, p0=np.array(config.estimation.p0))
 
 
 def _plain(value: Any) -> Any:
@@ -556,10 +335,10 @@ def _coerce(section: str, name: str, hint: Any, value: Any) -> Any:
             return tuple(_coerce(section, name, inner, v) for v in value)
         return _scalar(hint, value)
     except TypeError:
-        _fail(section, name, f"of type {_type_name(hint)}", value)
+        checks.fail(name, f"of type {_type_name(hint)}", value, section=section)
     except ValueError:
         allowed = ", ".join(repr(m.value) for m in hint)
-        _fail(section, name, f"one of {allowed}", value)
+        checks.fail(name, f"one of {allowed}", value, section=section)
 
 
 def _type_name(hint: Any) -> str:
@@ -589,10 +368,8 @@ def from_dict(data: Mapping[str, Mapping[str, Any]], base: Config | None = None)
         values = {k: _coerce(section, k, hints[k], v) for k, v in overrides.items()}
         try:
             sections[section] = dataclasses.replace(current, **values)
-        except ConfigError:
-            raise
-        except ValueError as err:  # ApparatusParams' own checks: "field must be ..., got ..."
-            raise ConfigError(f"{section}.{str(err).replace(' must be', ': must be', 1)}") from None
+        except CheckError as err:  # a type used outside a config names the bare field
+            raise err.within(section) from None
     for section in data:
         if section not in _SECTIONS:
             raise ConfigError(f"{section}: unknown section; sections are "

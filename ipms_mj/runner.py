@@ -16,8 +16,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ipms_mj import shares as shares_mod
-from ipms_mj.config import Config
-from ipms_mj.laws import law_params, process_cov
+from ipms_mj.config import Config, law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
 from ipms_mj.streams import Noise, trial_generators
 from ipms_mj.trials import Trials

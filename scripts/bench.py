@@ -100,7 +100,7 @@ import mujoco.batch
 import numpy as np
 from bench_store import bench_dask, bench_memory, bench_store  # scripts/, beside this file
 
-from ipms_mj import analysis, cli, laws, runner, theory
+from ipms_mj import analysis, cli, runner, theory
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj._native.mjlib import timers_off
@@ -142,7 +142,7 @@ def bench_ideal(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, f
     nstep, nagent = cfg.trial.nstep, cfg.nagent
 
     def batch():
-        laws.law_params.cache_clear()
+        config_mod.law_params.cache_clear()
         runner.run(cfg, ntrial=ntrial, seed=1)
 
     def draw():
@@ -174,7 +174,7 @@ def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str
 def bench_predict(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
     """Time of `theory.predict` for the batch's config: warm caches, and all caches cleared."""
     def cold():
-        laws.law_params.cache_clear()
+        config_mod.law_params.cache_clear()
         setup.loop_setup.cache_clear()
         share_moments._sampled.cache_clear()  # noqa: SLF001 (the bench measures the cache)
         theory.predict(cfg, ntrial=ntrial)

@@ -10,7 +10,7 @@ from conftest import make_config
 
 from ipms_mj import config as config_mod
 from ipms_mj import presets, runner
-from ipms_mj.laws import process_cov
+from ipms_mj.config import process_cov
 from ipms_mj.plants import apparatus
 from ipms_mj.runner import Plant
 from ipms_mj.trials import AGENT_SIGNALS

@@ -13,7 +13,7 @@ from controllers import consensus, estimation, graphs
 from controllers.law import Record, TeamController
 from controllers.task_level import normal_form, riccati, riccati_residual
 from ipms_mj import runner
-from ipms_mj.laws import law_params, process_cov
+from ipms_mj.config import law_params, process_cov
 
 EPS = np.finfo(float).eps
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from ipms_mj import apparatus_params
 from ipms_mj.plants import mjcf
+from ipms_mj.plants import params as apparatus_params
 from ipms_mj.plants.mjcf import ApparatusIds, ApparatusParams, Condition
 
 VARIANTS = {

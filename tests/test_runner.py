@@ -8,7 +8,7 @@ from conftest import make_config
 from numpy.testing import assert_allclose
 
 from ipms_mj import runner, shares
-from ipms_mj.laws import process_cov
+from ipms_mj.config import process_cov
 from ipms_mj.streams import Noise, trial_generators
 from ipms_mj.trials import AGENT_SIGNALS
 

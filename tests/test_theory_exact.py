@@ -8,7 +8,7 @@ import scipy.linalg
 from scipy import signal
 
 from ipms_mj import config as config_mod
-from ipms_mj import laws, runner
+from ipms_mj import runner
 from ipms_mj.analysis import Deviations, covariance, lowpass, rmse_per_trial, window_slice
 from ipms_mj.analysis.ucm import subspaces, ucm_from_covariance
 from ipms_mj.cli import main
@@ -36,11 +36,11 @@ def test_stationary_covariance_equals_discrete_lyapunov():
     cascade).
     """
     cfg = _config()
-    law = laws.law_params(cfg)
+    law = config_mod.law_params(cfg)
     modes = decompose(law)
     nstep = 100_000
     gains = np.tile(law.gains[-1], (nstep, 1))
-    q_d, r_var = laws.process_cov(cfg), cfg.noise.measurement_var
+    q_d, r_var = config_mod.process_cov(cfg), cfg.noise.measurement_var
     flt = filter_model(cfg.trial.control_rate_hz, 15.0)
     a4, q4 = np.empty((4, 4)), np.empty((4, 4))
     first = nstep - 10_000
@@ -82,7 +82,7 @@ def test_noise_free_mean_equals_a_deterministic_run():
     cfg = _config(*SHORT, "noise.enabled=false", "consensus.graph=ring",
                   "shares.fixed=[0.4,0.3,0.2,0.1]")
     trials = runner.run(cfg, ntrial=1)
-    law = laws.law_params(cfg)
+    law = config_mod.law_params(cfg)
     mean = mean_force(law, decompose(law), trials.shares[0])
     np.testing.assert_allclose(mean, trials.force[0], rtol=0, atol=1e-10)
     assert np.abs(trials.force[0]).max() > 1.0  # the comparison is not of zeros
@@ -124,10 +124,10 @@ def test_filtered_variance_near_the_record_end_is_close_to_the_exact_one():
     samples before the end (measured 4e-6; docs/theory.md)."""
     cfg = _config("trial.duration_s=0.6", "analysis.steady_s=[0.3,0.6]",
                   "analysis.transient_s=[0.1,0.3]", "shares.fixed=[0.25,0.25,0.25,0.25]")
-    law = laws.law_params(cfg)
+    law = config_mod.law_params(cfg)
     modes = decompose(law)
     n = law.nstep
-    q_d, r_var = laws.process_cov(cfg), cfg.noise.measurement_var
+    q_d, r_var = config_mod.process_cov(cfg), cfg.noise.measurement_var
     flt = filter_model(1000.0, 15.0)
     win = slice(300, n)
     for c in range(modes.nclass):

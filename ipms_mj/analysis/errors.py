@@ -11,11 +11,17 @@ from typing import TypeVar
 
 import numpy as np
 
+from controllers import checks
+
 _Choice = TypeVar("_Choice", bound=enum.Enum)
 
 
-class AnalysisError(ValueError):
-    """Input the analyses cannot use: bad shape, NaN, a window outside the data, ..."""
+class AnalysisError(checks.CheckError):
+    """Input the analyses cannot use: bad shape, NaN, a window outside the data, ...
+
+    A `controllers.checks.CheckError`: the analyses' settings are checked by
+    the same helpers as every settings type (a field's error names the field).
+    """
 
 
 def check_force(force: np.ndarray, *, name: str = "force") -> np.ndarray:
@@ -98,11 +104,7 @@ def check_choice(kind: type[_Choice], value: _Choice | str, *, name: str) -> _Ch
     Raises:
       AnalysisError: naming the argument and the allowed values.
     """
-    try:
-        return kind(value)
-    except ValueError:
-        allowed = [member.value for member in kind]
-        raise AnalysisError(f"{name} must be one of {allowed}, got {value!r}") from None
+    return checks.choice(kind, name, value, error=AnalysisError)
 
 
 def check_finite(value: float, *, name: str, positive: bool = False) -> float:
@@ -111,8 +113,5 @@ def check_finite(value: float, *, name: str, positive: bool = False) -> float:
     Raises:
       AnalysisError: naming the argument, the allowed range and the value.
     """
-    number = float(value)
-    if not np.isfinite(number) or (positive and number <= 0):
-        raise AnalysisError(f"{name} must be a finite number{' > 0' if positive else ''}, "
-                            f"got {value!r}")
-    return number
+    check = checks.positive if positive else checks.finite
+    return check(name, value, error=AnalysisError)

@@ -1,22 +1,29 @@
-"""The analysis settings: one frozen, self-checking value whose defaults are THE defaults.
+"""The analysis settings, owned here with their checks: `AnalysisSettings` and its config section.
 
-`summarize` and `summarize_chunks` take one `AnalysisSettings`; the config's
-``[analysis]`` section (`ipms_mj.config.AnalysisConfig`) takes its defaults
-from here and builds one (`AnalysisConfig.settings`). What depends on the
-trials' time base (windows inside the record, a cut-off below Nyquist) is
-checked by `ipms_mj.analysis.plan.make_plan`, which knows it.
+`summarize` and `summarize_chunks` take one `AnalysisSettings`, a frozen,
+self-checking value whose defaults are THE defaults. The config's
+``[analysis]`` section, `AnalysisConfig`, is the part of it that a run's
+configuration sets, under the TOML keys that are an interface (units in the
+names; 0 Hz turns the filter off); it takes its defaults from
+`AnalysisSettings` and builds one (`AnalysisConfig.settings`). What depends on
+the trials' time base (windows inside the record, a cut-off below Nyquist) is
+checked by `ipms_mj.analysis.plan.make_plan`, which knows it, or before a
+simulation by `AnalysisConfig.check_trials`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import numpy as np
 
+from controllers import checks
+from controllers.checks import ConfigError
 from ipms_mj.analysis.deviations import Deviations
-from ipms_mj.analysis.errors import check_choice, check_finite
+from ipms_mj.analysis.errors import AnalysisError, check_choice, check_finite
 from ipms_mj.analysis.rmse import TeamOutput
-from ipms_mj.analysis.signals import CutoffConvention
+from ipms_mj.analysis.signals import CutoffConvention, butterworth_sos, window_slice
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,3 +88,78 @@ class AnalysisSettings:
         start, stop = self.step_window
         return dataclasses.replace(self, step_window=(max(start, float(t[0])),
                                                       min(stop, float(t[-1]))))
+
+
+_DEFAULTS = AnalysisSettings()
+
+
+@dataclasses.dataclass(frozen=True)
+class AnalysisConfig:
+    """Defaults of the analyses run on a batch (model.md sections 1 and 7).
+
+    Attributes:
+      team_output: `TeamOutput`: the RMSE's team output, "average" (compared
+        with y_t) or "sum" (compared with N y_t).
+      steady_s: steady-state window (start, end), s.
+      transient_s: transient window (start, end), s.
+      filter_hz: zero-phase Butterworth low-pass cut-off applied before the
+        analyses, Hz; 0 disables it.
+      drop_outliers: drop trials in which some finger's mean force is below
+        outlier_force_n (the study dropped 28 of 210 trials so). Off by
+        default, like ``analyze``'s ``--drop-outliers``, so that a batch's
+        summary.json equals ``analyze`` on its trials.npz; outliers are
+        reported either way.
+      outlier_force_n: the outlier threshold, N (20 % of the per-finger average).
+    """
+
+    SECTION: ClassVar[str] = "analysis"
+    team_output: TeamOutput = _DEFAULTS.team_output
+    steady_s: tuple[float, ...] = _DEFAULTS.steady
+    transient_s: tuple[float, ...] = _DEFAULTS.transient
+    filter_hz: float = _DEFAULTS.filter_hz
+    drop_outliers: bool = _DEFAULTS.drop_outliers
+    outlier_force_n: float = _DEFAULTS.outlier_threshold_n
+
+    def __post_init__(self):
+        for name in ("steady_s", "transient_s"):
+            win = getattr(self, name)
+            if len(win) != 2 or not (0 <= win[0] < win[1]):
+                checks.fail(name, "(start, end) with 0 <= start < end, s", list(win),
+                            section=self.SECTION)
+        checks.nonnegative("filter_hz", self.filter_hz, section=self.SECTION)
+        checks.nonnegative("outlier_force_n", self.outlier_force_n, section=self.SECTION)
+
+    def settings(self, t: np.ndarray) -> AnalysisSettings:
+        """The `AnalysisSettings` of this section for trials sampled at `t` (nstep,), s.
+
+        The step window is the analysis default clipped to the record; the
+        other settings not in this section keep the analysis defaults.
+        """
+        return AnalysisSettings(
+            steady=self.steady_s, transient=self.transient_s, team_output=self.team_output,
+            filter_hz=self.filter_hz or None, drop_outliers=self.drop_outliers,
+            outlier_threshold_n=self.outlier_force_n).for_record(t)
+
+    def check_trials(self, *, duration_s: float, control_rate_hz: float) -> None:
+        """Fail unless these analyses can run on trials of `duration_s` s at `control_rate_hz` Hz.
+
+        The windows must lie within a trial and the filter's cut-off below the
+        Nyquist rate (checked before a simulation whose summary comes after it).
+
+        Raises:
+          ConfigError: naming the key, the allowed range and the value.
+        """
+        t = np.arange(round(duration_s * control_rate_hz) + 1) * (1.0 / control_rate_hz)
+        for key in ("steady_s", "transient_s"):
+            try:
+                window_slice(t, getattr(self, key), name=f"{self.SECTION}.{key}")
+            except AnalysisError as err:
+                raise ConfigError(
+                    f"{err} (trials of trial.duration_s = {duration_s:g} s at "
+                    f"trial.control_rate_hz = {control_rate_hz:g}; set it with --set "
+                    f"{self.SECTION}.{key}=[START,END])") from None
+        try:
+            if self.filter_hz:
+                butterworth_sos(control_rate_hz, cutoff_hz=self.filter_hz)
+        except AnalysisError as err:
+            raise ConfigError(f"{self.SECTION}.filter_hz: {err} (0 turns the filter off)") from None

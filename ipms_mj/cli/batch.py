@@ -113,7 +113,7 @@ def batch(args: argparse.Namespace) -> int:
     """Run ``batch``: many trials, their files, summary and optional recording."""
     _check_args(args)
     cfg = resolve_config(args)
-    cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
+    cfg.check_analysis()  # summary.json is written after the simulation
     rrd_ids = _rrd_trial_ids(args)
     out = runinfo.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)

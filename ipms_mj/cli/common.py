@@ -16,9 +16,9 @@ import mujoco
 
 from ipms_mj import config as config_mod
 from ipms_mj import presets
-from ipms_mj.apparatus_params import Condition
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
 from ipms_mj.plants import apparatus
+from ipms_mj.plants.params import Condition
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
 

@@ -35,7 +35,7 @@ def predict(args: argparse.Namespace) -> int:
         raise InputError(f"--trials: must be an integer >= 2, got {args.trials}")
     _check_json_out(args.json)
     cfg = resolve_config(args)
-    cfg.analysis.check_trials(cfg.trial)
+    cfg.check_analysis()
     result = theory.predict(cfg, ntrial=args.trials)
     print(format_table(result))
     if args.json is not None:

@@ -111,7 +111,7 @@ def run_progress(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int) 
 def simulate(args: argparse.Namespace) -> int:
     """Run ``simulate``: one trial, its files, summary and recording."""
     cfg = resolve_config(args)
-    cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
+    cfg.check_analysis()  # summary.json is written after the simulation
     out = runinfo.start(args)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     live = live_view(args, rrd)

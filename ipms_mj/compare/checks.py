@@ -16,4 +16,4 @@ def check_config(config: Config, *, ntrial: int) -> None:
         raise ConfigError(f"ntrial: must be an integer >= 2 (the analyses need two trials), "
                           f"got {ntrial}")
     apparatus_plant.check(config)
-    config.analysis.check_trials(config.trial)
+    config.check_analysis()

@@ -6,7 +6,6 @@ import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from ipms_mj.apparatus_params import Condition
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
@@ -14,6 +13,7 @@ from ipms_mj.compare.paper_entries import Predictions, paper_entries
 from ipms_mj.compare.side_by_side import side_by_side_markdown
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.engine import run_trials
+from ipms_mj.plants.params import Condition
 
 if TYPE_CHECKING:
     from distributed import Client

@@ -44,10 +44,9 @@ import numpy as np
 from controllers.law import LawParams, TeamController
 from ipms_mj._native import callback, mjlayout, ziggurat
 from ipms_mj._native.context import Context
-from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
-from ipms_mj.config import Config, ConfigError
-from ipms_mj.laws import law_params
+from ipms_mj.config import Config, ConfigError, law_params
 from ipms_mj.plants import base, mjcf
+from ipms_mj.plants.params import FINGER_NAMES, ApparatusParams
 from ipms_mj.streams import Noise
 
 BLOCK_STEPS = 128

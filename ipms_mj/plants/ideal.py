@@ -12,8 +12,7 @@ import numpy as np
 
 from controllers import kernels
 from controllers.law import LawParams, TeamController
-from ipms_mj.config import Config
-from ipms_mj.laws import law_params
+from ipms_mj.config import Config, law_params
 from ipms_mj.plants import base
 from ipms_mj.streams import Noise
 

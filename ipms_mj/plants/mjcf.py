@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from ipms_mj._native import callback
-from ipms_mj.apparatus_params import (
+from ipms_mj.plants.params import (
     FINGER_NAMES,
     ApparatusParams,
     Condition,

@@ -25,8 +25,7 @@ from typing import Any
 import numpy as np
 import zarr
 
-from ipms_mj.config import Config
-from ipms_mj.laws import law_params
+from ipms_mj.config import Config, law_params
 from ipms_mj.runner import Plant
 from ipms_mj.store.layout import PER_TRIAL_META, SignalSpec
 from ipms_mj.trials import AGENT_SIGNALS, Trials

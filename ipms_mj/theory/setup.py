@@ -1,4 +1,4 @@
-"""What `predict` derives from a config alone, cached per config (like `laws.law_params`)."""
+"""What `predict` derives from a config alone, cached per config (like `config.law_params`)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from controllers.law import LawParams
 from ipms_mj.analysis.errors import AnalysisError, check_time
 from ipms_mj.analysis.signals import window_slice
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.laws import law_params, process_cov
+from ipms_mj.config import law_params, process_cov
 from ipms_mj.theory.filtering import FilterModel, filter_model, window_weights
 from ipms_mj.theory.modes import Modes, decompose
 

@@ -1,7 +1,10 @@
 """Physical parameters of the seesaw apparatus: a frozen, self-validating dataclass.
 
-No MuJoCo here, so that the configuration can hold and check these values
-before any model is built; `ipms_mj.plants.mjcf` turns them into a model.
+Owned beside the apparatus plant, but without MuJoCo, so that the
+configuration can hold and check these values (its ``[apparatus]`` section)
+before any model is built; `ipms_mj.plants.mjcf` turns them into a model. The
+checks are `controllers.checks`'s: used alone, an error names the bare field
+(``timestep_s must be ...``); in a config, ``apparatus.timestep_s: must be ...``.
 """
 
 from __future__ import annotations
@@ -10,8 +13,9 @@ import dataclasses
 import enum
 import math
 import numbers
-from collections.abc import Sequence
 from typing import ClassVar
+
+from controllers import checks
 
 FINGER_NAMES = ("a_index", "a_middle", "b_index", "b_middle")
 """The four agents, in the order of every per-finger array: person A at -x, B at +x."""
@@ -89,7 +93,8 @@ class ApparatusParams:
             control instant to make them current (a batch ~6 % slower).
 
     Raises:
-        ValueError: naming the field, the allowed range and the value got.
+        controllers.checks.ConfigError: naming the field, the allowed range and
+            the value got.
     """
 
     SECTION: ClassVar[str] = "apparatus"
@@ -109,19 +114,12 @@ class ApparatusParams:
     current_sensors: bool = False
 
     def __post_init__(self) -> None:
-        try:
-            condition = Condition(self.condition)
-        except ValueError:
-            allowed = [c.value for c in Condition]
-            raise ValueError(
-                f"condition must be one of {allowed}, got {self.condition!r}"
-            ) from None
-        object.__setattr__(self, "condition", condition)
+        object.__setattr__(self, "condition", checks.choice(Condition, "condition",
+                                                            self.condition))
         for name, n in (("pivot_range_rad", 2), ("pad_positions_m", 4)):
-            object.__setattr__(self, name, _floats(name, getattr(self, name), n))
+            object.__setattr__(self, name, checks.floats(name, getattr(self, name), n))
         for name in ("finger_gravcomp", "gravity", "current_sensors"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+            checks.flag(name, getattr(self, name))
         for name in ("contact_stiffness_n_per_m", "finger_mass_kg", "timestep_s",
                      "max_contact_loss_s"):
             _check_range(name, getattr(self, name), lo_open=True)
@@ -139,33 +137,26 @@ class ApparatusParams:
     def _check_pivot_range(self) -> None:
         lo, hi = self.pivot_range_rad
         if not -MAX_TILT_RAD <= lo <= 0.0 <= hi <= MAX_TILT_RAD or lo == hi:
-            raise ValueError(
-                f"pivot_range_rad must be (lo, hi) with {-MAX_TILT_RAD} <= lo <= 0 <= hi <= "
-                f"{MAX_TILT_RAD} and lo < hi, got {self.pivot_range_rad}"
-            )
+            checks.fail("pivot_range_rad", f"(lo, hi) with {-MAX_TILT_RAD} <= lo <= 0 <= hi <= "
+                        f"{MAX_TILT_RAD} and lo < hi", self.pivot_range_rad)
 
     def _check_pad_positions(self) -> None:
         outer = BEAM_HALF_LENGTH_M - PAD_HALF_LENGTH_M
-        for name, x in zip(FINGER_NAMES, self.pad_positions_m, strict=True):
+        for index, (name, x) in enumerate(zip(FINGER_NAMES, self.pad_positions_m, strict=True)):
             side = -1.0 if name.startswith("a_") else 1.0
             if not MIN_LEVER_ARM_M <= side * x <= outer:
                 lo, hi = sorted((side * MIN_LEVER_ARM_M, side * outer))
-                raise ValueError(
-                    f"pad_positions_m[{FINGER_NAMES.index(name)}] ({name}) must be in "
-                    f"[{lo}, {hi}] m, got {x}"
-                )
+                checks.fail(f"pad_positions_m[{index}] ({name})", f"in [{lo}, {hi}] m", x)
 
     def _check_stability(self) -> None:
         dt_max = max_stable_timestep_s(
             self.contact_stiffness_n_per_m, self.contact_damping_n_s_per_m, self.finger_mass_kg
         )
         if self.timestep_s > dt_max:
-            raise ValueError(
-                f"timestep_s must be in (0, {dt_max:.3g}] s for contact_stiffness_n_per_m="
-                f"{self.contact_stiffness_n_per_m}, contact_damping_n_s_per_m="
-                f"{self.contact_damping_n_s_per_m} and finger_mass_kg={self.finger_mass_kg}, "
-                f"got {self.timestep_s}"
-            )
+            checks.fail("timestep_s", f"in (0, {dt_max:.3g}] s for contact_stiffness_n_per_m="
+                        f"{self.contact_stiffness_n_per_m}, contact_damping_n_s_per_m="
+                        f"{self.contact_damping_n_s_per_m} and finger_mass_kg="
+                        f"{self.finger_mass_kg}", self.timestep_s)
 
 
 def max_stable_timestep_s(
@@ -194,19 +185,8 @@ def max_stable_timestep_s(
     return STABILITY_MARGIN * 2.0 * (math.sqrt(zeta * zeta + 1.0) - zeta) / omega
 
 
-def _floats(name: str, value: Sequence[float], n: int) -> tuple[float, ...]:
-    """Value as a tuple of n finite floats, or a ValueError naming the field."""
-    try:
-        out = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} finite numbers, got {value!r}") from None
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
-    return out
-
-
 def _check_range(name: str, value: float, *, lo_open: bool) -> None:
-    """Raise a ValueError naming the field unless value is in (0, inf) ([0, inf) if closed)."""
+    """Fail naming the field unless value is in (0, inf) ([0, inf) if closed)."""
     real = isinstance(value, numbers.Real) and not isinstance(value, bool)
     if not (real and (value > 0.0 if lo_open else value >= 0.0) and value < math.inf):
-        raise ValueError(f"{name} must be in {'(' if lo_open else '['}0, inf), got {value!r}")
+        checks.fail(name, f"in {'(' if lo_open else '['}0, inf)", value)

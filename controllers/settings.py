@@ -1,0 +1,191 @@
+"""The law's settings: the task, consensus, noise and estimation sections of a config.
+
+Owned here, beside the laws that use them, each a frozen dataclass that checks
+itself (`controllers.checks`); `ipms_mj.config` composes them with the other
+sections. `NoiseConfig` is here too: its Q and R are the Kalman filters'
+design model (and the plants draw the same noises), and its discretisation is
+`controllers.estimation.process_noise_cov`'s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from controllers import checks, graphs
+from controllers.estimation import process_noise_cov
+
+
+class Discretization(enum.Enum):
+    """How the continuous process-noise covariance Q becomes a per-step one."""
+
+    VAN_LOAN = "van_loan"
+    """Exact: Q_d = int_0^dt e^{A s} Q e^{A^T s} ds (Van Loan), Q a white-noise intensity."""
+    EULER = "euler"
+    """First order: Q_d = Q dt (the white-noise-intensity reading, cross terms dropped)."""
+
+
+class DesiredForm(enum.Enum):
+    """Where the desired 2nd-order response comes from."""
+
+    MATRICES = "matrices"
+    """The printed A_d, B_d (task.a_d, task.b_d)."""
+    ZETA_WN = "zeta_wn"
+    """A_d = [[0, 1], [-wn^2, -2 zeta wn]], B_d = [0, wn^2] from task.zeta, task.omega_n_rad_s."""
+
+
+class Graph(enum.Enum):
+    """Interaction graph of the consensus law (undirected, connected)."""
+
+    COMPLETE = "complete"
+    RING = "ring"
+    PATH = "path"
+    STAR = "star"
+    ADJACENCY = "adjacency"
+    """A weighted adjacency matrix given in consensus.adjacency."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Target and desired team response (model.md section 4), task-level law design.
+
+    Attributes:
+      target_force_n: per-finger target y_t, N; the team's average should reach
+        it (20 N combined for 4 fingers).
+      desired_form: `DesiredForm`: the printed matrices (paper preset) or
+        (zeta, wn).
+      a_d: desired A_d in companion form [[0, 1], [-a0, -a1]], 1/s^2 and 1/s.
+        Printed in the source: [[0, 1], [-82, -13.04]] (wn = 9.055 rad/s,
+        zeta = 0.720).
+      b_d: desired B_d = [0, b], 1/s^2; printed 82.004 (so the printed
+        response's DC gain is 82.004/82, not exactly 1).
+      zeta: damping ratio, used when desired_form = "zeta_wn" (fit: 0.72).
+      omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
+      q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the
+        source gives none, I_2 is the default.
+    """
+
+    SECTION: ClassVar[str] = "task"
+    target_force_n: float = 5.0
+    desired_form: DesiredForm = DesiredForm.MATRICES
+    a_d: tuple[tuple[float, ...], ...] = ((0.0, 1.0), (-82.0, -13.04))
+    b_d: tuple[float, ...] = (0.0, 82.004)
+    zeta: float = 0.72
+    omega_n_rad_s: float = 9.32
+    q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
+
+    def __post_init__(self):
+        s = self.SECTION
+        if not math.isfinite(self.target_force_n):
+            checks.fail("target_force_n", "finite", self.target_force_n, section=s)
+        a_d = checks.matrix("a_d", self.a_d, (2, 2), section=s)
+        if a_d[0, 0] != 0.0 or a_d[0, 1] != 1.0:
+            checks.fail("a_d", "companion form [[0, 1], [-a0, -a1]] (first row [0, 1])",
+                        self.a_d, section=s)
+        if self.desired_form is DesiredForm.MATRICES and np.linalg.eigvals(a_d).real.max() >= 0:
+            checks.fail("a_d", "Hurwitz (a0 > 0 and a1 > 0)", self.a_d, section=s)
+        b_d = np.array(self.b_d, dtype=float)
+        if b_d.shape != (2,) or b_d[0] != 0.0 or not np.all(np.isfinite(b_d)):
+            checks.fail("b_d", "[0, b] with b finite", self.b_d, section=s)
+        checks.positive("zeta", self.zeta, section=s)
+        checks.positive("omega_n_rad_s", self.omega_n_rad_s, section=s)
+        checks.matrix("q_task", self.q_task, (2, 2), section=s)
+        checks.spd("q_task", self.q_task, section=s)
+
+    def desired_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A_d (2, 2), B_d (2,)) of the desired response, per `desired_form`."""
+        if self.desired_form is DesiredForm.ZETA_WN:
+            wn, zeta = self.omega_n_rad_s, self.zeta
+            return (np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]]),
+                    np.array([0.0, wn * wn]))
+        return np.array(self.a_d, dtype=float), np.array(self.b_d, dtype=float)
+
+
+@dataclasses.dataclass(frozen=True)
+class ConsensusConfig:
+    """Inter-agent (consensus) law.
+
+    Attributes:
+      eta: rate gain eta = 1/tau > 0, 1/s; paper 7.41 (tau = 135 ms).
+      graph: `Graph`: "complete" (the source's), "ring", "path", "star"
+        (centre: agent 0) or "adjacency" (the matrix below).
+      adjacency: weighted adjacency matrix (N x N, symmetric, >= 0, zero
+        diagonal, connected), used when graph = "adjacency".
+    """
+
+    SECTION: ClassVar[str] = "consensus"
+    eta: float = 7.41
+    graph: Graph = Graph.COMPLETE
+    adjacency: tuple[tuple[float, ...], ...] = ()
+
+    def __post_init__(self):
+        checks.positive("eta", self.eta, section=self.SECTION)
+        if self.graph is Graph.ADJACENCY and not self.adjacency:
+            checks.fail("adjacency", "an N x N matrix when graph = 'adjacency'", [],
+                        section=self.SECTION)
+
+    def adjacency_matrix(self, nagent: int) -> np.ndarray:
+        """(nagent, nagent) adjacency matrix of the interaction graph."""
+        if self.graph is Graph.ADJACENCY:
+            return np.array(self.adjacency, dtype=float)
+        return {Graph.COMPLETE: graphs.complete, Graph.RING: graphs.ring,
+                Graph.PATH: graphs.path, Graph.STAR: graphs.star}[self.graph](nagent)
+
+
+@dataclasses.dataclass(frozen=True)
+class NoiseConfig:
+    """Process (motor) and measurement (sensory) noise, model.md section 2.
+
+    The same Q and R are the Kalman filters' model.
+
+    Attributes:
+      enabled: draw the noises; false gives the noise-free runs of the
+        theorems (the filters keep Q and R as their design model).
+      process_var: q in Q = q I_2, the continuous-time covariance (intensity)
+        of the process noise on [force, rate], paper 0.095.
+      measurement_var: R, the per-sample variance of the measured force at
+        the control rate, N^2; paper 2.24. Must be > 0 (the filter divides by it).
+      discretization: `Discretization` of Q: "van_loan" (default, exact for
+        white noise of intensity Q) or "euler" (Q dt).
+    """
+
+    SECTION: ClassVar[str] = "noise"
+    enabled: bool = True
+    process_var: float = 0.095
+    measurement_var: float = 2.24
+    discretization: Discretization = Discretization.VAN_LOAN
+
+    def __post_init__(self):
+        checks.nonnegative("process_var", self.process_var, section=self.SECTION)
+        checks.positive("measurement_var", self.measurement_var, section=self.SECTION)
+
+    def process_cov(self, dt_s: float) -> np.ndarray:
+        """Per-step process-noise covariance Q_d (2, 2) on [force, rate], for a period `dt_s` s."""
+        return process_noise_cov(dt_s, self.process_var,
+                                 van_loan=self.discretization is Discretization.VAN_LOAN)
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimationConfig:
+    """Kalman filter start, model.md section 3.
+
+    Attributes:
+      p0: initial covariance P(0) of [force, rate], N^2 and (N/s)^2 (source:
+        not given). Default I_2: the trial starts at rest with zhat(0) = 0, and
+        one N^2 is a loose bound on the pre-trial offset; the rate gain still
+        differs from its steady state by 51 % at 1 s and 5.6 % at 2 s
+        (docs/model.md).
+    """
+
+    SECTION: ClassVar[str] = "estimation"
+    p0: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
+
+    def __post_init__(self):
+        checks.matrix("p0", self.p0, (2, 2), section=self.SECTION)
+        checks.spd("p0", self.p0, semi=True, section=self.SECTION)
+
+
