@@ -30,7 +30,7 @@ _EXPORTS = {
     "Plant": ("ipms_mj.runner", "Plant"),
     "Trials": ("ipms_mj.trials", "Trials"),
     "summarize": ("ipms_mj.analysis", "summarize"),
-    "summarize_trials": ("ipms_mj.batch_summary", "summarize_trials"),
+    "summarize_trials": ("ipms_mj.analysis.batch", "summarize_trials"),
     "load_trials": ("ipms_mj.store", "load_trials"),
     "open_store": ("ipms_mj.store", "open_store"),
     "predict": ("ipms_mj.theory", "predict"),

@@ -10,7 +10,7 @@ from conftest import make_config
 from numpy.testing import assert_allclose
 
 from ipms_mj.analysis import AnalysisError, step_response, summarize, summarize_chunks
-from ipms_mj.batch_summary import FAILED_KEY, summarize_trial_chunks, summarize_with
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trial_chunks
 
 FS_HZ = 200.0
 N = 4
@@ -112,7 +112,7 @@ def test_bad_chunks_error():
         summarize_chunks(t, never(), team_output="mean", **kwargs)
 
 
-def test_trial_chunks_leave_out_failed_trials_like_summarize_with():
+def test_trial_chunks_leave_out_failed_trials_like_summarize():
     cfg = make_config("trial.duration_s=5", "trial.control_rate_hz=200",
                       "analysis.steady_s=[3, 5]", "analysis.transient_s=[1, 3]")
     t, force = _batch()
@@ -124,8 +124,8 @@ def test_trial_chunks_leave_out_failed_trials_like_summarize_with():
     chunks = [(ids[i:i + 6], force[i:i + 6], failed[i:i + 6]) for i in range(0, 20, 6)]
     got = summarize_trial_chunks(t, chunks, cfg, agent_names=names)
     assert got.pop(FAILED_KEY) == [2, 9, 10]
-    want = summarize_with(t, force[~failed], cfg.analysis, target_force_n=5.0,
-                          trial_ids=ids[~failed], agent_names=names)
+    want = summarize(t, force[~failed], cfg.analysis.settings(t), target_force_n=5.0,
+                     trial_ids=ids[~failed], agent_names=names)
     _assert_same(got, want)
     every = [(ids, force, np.ones(20, dtype=bool))]
     with pytest.raises(AnalysisError, match="all 20 trials failed"):

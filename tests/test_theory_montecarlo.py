@@ -20,9 +20,9 @@ import pytest
 from ipms_mj import config as config_mod
 from ipms_mj import runner
 from ipms_mj.analysis import lowpass, trial_means, window_slice
+from ipms_mj.analysis.batch import summarize_trials
 from ipms_mj.analysis.pca import pca_from_covariance
 from ipms_mj.analysis.ucm import subspaces, ucm_from_covariance
-from ipms_mj.batch_summary import summarize_trials
 from ipms_mj.theory import predict
 from ipms_mj.trials import AGENT_SIGNALS
 

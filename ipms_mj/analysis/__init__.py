@@ -7,6 +7,7 @@ through the same code. Definitions and choices: docs/analysis.md.
 
 from __future__ import annotations
 
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trial_chunks, summarize_trials
 from ipms_mj.analysis.dataio import ForceData, load_forces
 from ipms_mj.analysis.deviations import (
     Deviations,
@@ -21,7 +22,7 @@ from ipms_mj.analysis.outliers import Outliers, find_outliers
 from ipms_mj.analysis.pca import PCAResult, pca, pca_from_covariance
 from ipms_mj.analysis.report import format_report
 from ipms_mj.analysis.rmse import TeamOutput, mean_and_se, rmse_per_trial
-from ipms_mj.analysis.settings import AnalysisSettings
+from ipms_mj.analysis.settings import AnalysisConfig, AnalysisSettings
 from ipms_mj.analysis.signals import (
     CutoffConvention,
     butterworth_sos,
@@ -45,7 +46,9 @@ from ipms_mj.analysis.ucm import (
 )
 
 __all__ = [
+    "FAILED_KEY",
     "SCHEMA_KEYS",
+    "AnalysisConfig",
     "AnalysisError",
     "AnalysisSettings",
     "CutoffConvention",
@@ -80,6 +83,8 @@ __all__ = [
     "subspaces",
     "summarize",
     "summarize_chunks",
+    "summarize_trial_chunks",
+    "summarize_trials",
     "synergy_index",
     "trial_means",
     "ucm_across_trials",

@@ -29,7 +29,7 @@ from collections.abc import Sequence
 
 from ipms_mj import analysis, engine, provenance
 from ipms_mj import config as config_mod
-from ipms_mj.batch_summary import FAILED_KEY
+from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.cli import analyze, batch, export, fit, plot, runs, study
 from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (

@@ -14,13 +14,14 @@ import numpy as np
 
 from ipms_mj import analysis, store
 from ipms_mj import config as config_mod
-from ipms_mj.analysis import TeamOutput
+from ipms_mj.analysis import AnalysisConfig, AnalysisSettings, TeamOutput
 from ipms_mj.atomic import write_json
-from ipms_mj.batch_summary import STEP_WINDOW_S, summarize_chunks_with
 from ipms_mj.cli.common import InputError, nonnegative_float, positive_float
 
-ANALYSIS_DEFAULTS = config_mod.AnalysisConfig()
+ANALYSIS_DEFAULTS = AnalysisConfig()
 """Defaults of ``analyze``: those of the config's ``analysis`` section."""
+STEP_WINDOW_S = AnalysisSettings().step_window
+"""Samples of the step-response fit, s (the analysis default, clipped to the record)."""
 INPUT_KEY = "input"
 """Key of ``--json``'s extras: the file, signal, step time (s) and text trial labels read."""
 
@@ -224,8 +225,9 @@ def analyze(args: argparse.Namespace) -> int:
                                    filter_hz=args.filter_hz, drop_outliers=args.drop_outliers,
                                    team_output=TeamOutput(args.team_output))
     # A trials.zarr streams chunk by chunk (memory: one chunk); a file is one chunk.
-    summary = summarize_chunks_with(data.t, data.chunks(), settings, target_force_n=target,
-                                    agent_names=data.agent_names, jacobian=jacobian)
+    summary = analysis.summarize_chunks(data.t, data.chunks(), settings.settings(data.t),
+                                        target_force_n=target, agent_names=data.agent_names,
+                                        jacobian=jacobian)
     summary[INPUT_KEY] = {"path": str(args.path), "signal": args.signal,
                           "step_time_s": args.step_time or 0.0,
                           "trial_labels": None if data.trial_labels is None

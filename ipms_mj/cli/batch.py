@@ -11,7 +11,7 @@ import numpy as np
 
 from ipms_mj import config as config_mod
 from ipms_mj import engine, store
-from ipms_mj.batch_summary import summarize_trial_chunks, summarize_trials
+from ipms_mj.analysis.batch import summarize_trial_chunks, summarize_trials
 from ipms_mj.cli import outdir, runinfo
 from ipms_mj.cli.common import (
     EXIT_RUN_STOPPED,

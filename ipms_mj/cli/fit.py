@@ -10,8 +10,7 @@ import numpy as np
 
 from ipms_mj import store
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.batch_summary import STEP_WINDOW_S
-from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, _check_json_out
+from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, STEP_WINDOW_S, _check_json_out
 from ipms_mj.cli.common import (
     InputError,
     config_args,

@@ -10,8 +10,8 @@ from pathlib import Path
 
 from ipms_mj import analysis, provenance
 from ipms_mj import config as config_mod
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trials
 from ipms_mj.atomic import write_json
-from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.cli import outdir, runinfo
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
@@ -48,7 +48,7 @@ def write_summary(out: Path, summarize: Callable[[], dict], *, command: str = "b
 
     Args:
       out: the run's directory.
-      summarize: makes the summary dict (`batch_summary.summarize_trials` or
+      summarize: makes the summary dict (`analysis.batch.summarize_trials` or
         its streaming form); an AnalysisError it raises is printed, not raised.
       command: the command's name, for messages.
       run_id: the run's id.

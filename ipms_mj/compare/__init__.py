@@ -20,7 +20,7 @@ Modules, one job each:
 - `paper_entries`: reproduce.json's ``published``, ``predicted`` and plant keys, and the rows.
 """
 
-from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import WINDOWS, BetweenPlants, PlantDifference
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Comparison, Progress, compare, compare_units

@@ -10,7 +10,7 @@ import numpy as np
 
 from ipms_mj import config as config_mod
 from ipms_mj.analysis import AnalysisError, window_slice
-from ipms_mj.batch_summary import FAILED_KEY
+from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.trials import Trials
 
 WINDOWS = ("whole", "steady", "transient")

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ipms_mj import figures
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trials
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import BetweenPlants
 from ipms_mj.compare.checks import check_config
 from ipms_mj.config import Config

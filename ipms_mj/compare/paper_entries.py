@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ipms_mj.analysis import SCHEMA_KEYS
-from ipms_mj.batch_summary import FAILED_KEY
+from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.compare.published import published
 from ipms_mj.compare.side_by_side import PUBLISHED_TRIALS, side_by_side, with_team_views
 from ipms_mj.config import Config

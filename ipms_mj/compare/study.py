@@ -6,7 +6,7 @@ import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
+from ipms_mj.analysis.batch import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
 from ipms_mj.compare.paper_entries import Predictions, paper_entries

@@ -9,8 +9,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.batch_summary import FAILED_KEY
 from ipms_mj.compare.between import WINDOWS
 from ipms_mj.compare.comparison import PLANTS, Comparison
 from ipms_mj.compare.grid import SweepPoint

@@ -7,9 +7,9 @@ Estimates, in bytes, from the layout (`layout.SignalSpec`), never from a trial r
   stored signal: ``chunk * nstep * 8 * (all values + 2 * largest)``, per worker;
 - ``--format npz`` (and ``compare``, ``sweep``, ``reproduce``, whose runs stay
   in memory) holds every trial of the run at once;
-- summary.json of trials in memory (`batch_summary.summarize_trials`) needs
+- summary.json of trials in memory (`analysis.batch.summarize_trials`) needs
   `SUMMARY_MEMORY_FACTOR` times their forces' bytes; that of a ``trials.zarr``
-  streams over its chunks (`batch_summary.summarize_trial_chunks`), one at a time;
+  streams over its chunks (`analysis.batch.summarize_trial_chunks`), one at a time;
 - the disk holds the stored signals uncompressed at most (compression only
   shrinks them), so the disk figure is an upper bound.
 """
@@ -28,7 +28,7 @@ from ipms_mj.store.layout import SignalSpec
 SUMMARY_MEMORY_FACTOR = 3.5
 """Peak memory of the summary over the bytes of its (ntrial, nstep, nagent) float64 forces.
 
-Measured on this machine with `batch_summary.summarize_with` on 60 and 180
+Measured on this machine with `analysis.summarize` (a config's analysis settings) on 60 and 180
 trials x 23 s: 3.2 and 2.7 (the forces plus the analyses' filtered copies and
 windows); 3.5 leaves room. Not needed when the summary streams over chunks.
 """

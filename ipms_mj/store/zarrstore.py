@@ -186,7 +186,7 @@ class TrialStore:
                     ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Stream one signal chunk by chunk, every trial, with its failure mark.
 
-        The input of `batch_summary.summarize_trial_chunks` (memory: one chunk).
+        The input of `analysis.batch.summarize_trial_chunks` (memory: one chunk).
 
         Args:
           signal: a stored signal.

@@ -1,61 +1,55 @@
-"""The summary.json of a batch: `ipms_mj.analysis.summarize` with a config's choices."""
+"""The summary.json of a batch: `summarize_chunks` with a config's choices, failed trials out.
+
+A batch's trials (in memory, `ipms_mj.trials.Trials`, or read a chunk at a
+time from a store) are summarised with the ``[analysis]`` section of its
+configuration and ``task.target_force_n``; the trials that failed in the
+simulation are left out and listed under `FAILED_KEY`.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
+from typing import Protocol
 
 import numpy as np
 
-from ipms_mj.analysis import AnalysisError, AnalysisSettings, summarize, summarize_chunks
-from ipms_mj.config import AnalysisConfig, Config
+from ipms_mj.analysis.errors import AnalysisError
+from ipms_mj.analysis.settings import AnalysisConfig
+from ipms_mj.analysis.summary import summarize_chunks
 from ipms_mj.trials import Trials
 
 FAILED_KEY = "failed_trials_excluded"
 """Key of summary.json, beside the schema: ids of the failed trials left out."""
 
-STEP_WINDOW_S = AnalysisSettings().step_window
-"""Samples of the step-response fit, s (clipped to the record, so short trials work)."""
+
+class _Task(Protocol):
+    @property
+    def target_force_n(self) -> float: ...
 
 
-def summarize_with(t: np.ndarray, force: np.ndarray, settings: AnalysisConfig, *,
-                   target_force_n: float, trial_ids: Sequence[int], agent_names: Sequence[str],
-                   jacobian: np.ndarray | None = None) -> dict:
-    """`analysis.summarize` with the choices of an ``analysis`` config section.
+class BatchConfig(Protocol):
+    """What a batch's summary reads of its configuration (an `ipms_mj.config.Config`)."""
 
-    Args:
-      t: (nstep,) sample times, s.
-      force: (ntrial, nstep, nagent) finger forces, N.
-      settings: team output, windows (s), cut-off (Hz, 0: none) and outlier rule.
-      target_force_n: per-finger target y_t, N.
-      trial_ids: (ntrial,) trial labels.
-      agent_names: (nagent,) finger names.
-      jacobian: (k, nagent) task Jacobian; None for total force.
+    @property
+    def analysis(self) -> AnalysisConfig:
+        """The ``[analysis]`` section."""
+        ...
 
-    Returns:
-      The summary (schema keys and extras), JSON-ready.
-    """
-    return summarize(t, force, settings.settings(t), trial_ids=trial_ids,
-                     target_force_n=target_force_n, jacobian=jacobian, agent_names=agent_names)
-
-
-def summarize_chunks_with(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.ndarray]],
-                          settings: AnalysisConfig, *, target_force_n: float,
-                          agent_names: Sequence[str],
-                          jacobian: np.ndarray | None = None) -> dict:
-    """`summarize_with` over (trial_ids, force (k, nstep, nagent) N) chunks, one at a time."""
-    return summarize_chunks(t, chunks, settings.settings(t), target_force_n=target_force_n,
-                            jacobian=jacobian, agent_names=agent_names)
+    @property
+    def task(self) -> _Task:
+        """The ``[task]`` section: ``target_force_n``, the per-finger target, N."""
+        ...
 
 
 def summarize_trial_chunks(t: np.ndarray,
                            chunks: Iterable[tuple[Sequence[int], np.ndarray, np.ndarray]],
-                           config: Config, *, agent_names: Sequence[str],
+                           config: BatchConfig, *, agent_names: Sequence[str],
                            jacobian: np.ndarray | None = None) -> dict:
     """The ``summary.json`` dict of a batch read a chunk of trials at a time.
 
-    One pass over `chunks`, one chunk in memory at a time
-    (`ipms_mj.analysis.summarize_chunks`); the result does not depend on the
-    chunking. Failed trials are left out, their ids under `FAILED_KEY`.
+    One pass over `chunks`, one chunk in memory at a time (`summarize_chunks`);
+    the result does not depend on the chunking. Failed trials are left out,
+    their ids under `FAILED_KEY`.
 
     Args:
       t: (nstep,) sample times, s.
@@ -67,7 +61,7 @@ def summarize_trial_chunks(t: np.ndarray,
       jacobian: (m, nagent) task Jacobian; None for total force.
 
     Returns:
-      The `ipms_mj.analysis.summarize` dict (schema keys and extras) plus `FAILED_KEY`.
+      The `summarize` dict (schema keys and extras) plus `FAILED_KEY`.
 
     Raises:
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
@@ -97,7 +91,7 @@ def summarize_trial_chunks(t: np.ndarray,
     return summary
 
 
-def summarize_trials(trials: Trials, config: Config) -> dict:
+def summarize_trials(trials: Trials, config: BatchConfig) -> dict:
     """The ``summary.json`` dict of a batch, with the config's ``analysis`` choices.
 
     Failed trials are left out, their ids under `FAILED_KEY`.
@@ -107,7 +101,7 @@ def summarize_trials(trials: Trials, config: Config) -> dict:
       config: its configuration (``analysis`` section and ``task.target_force_n``).
 
     Returns:
-      The `ipms_mj.analysis.summarize` dict (schema keys and extras) plus `FAILED_KEY`.
+      The `summarize` dict (schema keys and extras) plus `FAILED_KEY`.
 
     Raises:
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
