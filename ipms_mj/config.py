@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import graphs
+from controllers import graphs, task_space
 from ipms_mj.analysis.errors import AnalysisError
 from ipms_mj.analysis.rmse import TeamOutput
 from ipms_mj.analysis.settings import AnalysisSettings
@@ -185,6 +185,12 @@ class TaskConfig:
       omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
       q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the
         source gives none, I_2 is the default.
+      jacobian: the task variables r = J y the task-level law acts on
+        (`controllers.task_space`): "total" (the paper's: the team's force,
+        J = 1_N^T), "force_moment" (total force and the moment about the
+        fulcrum, J = [1_N^T; l^T], lever arms l = apparatus.pad_positions_m,
+        4 agents), or the path of a file holding a (k, N) matrix of full row
+        rank k < N (.npy, or text with comma or blank separated columns).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -195,9 +201,13 @@ class TaskConfig:
     zeta: float = 0.72
     omega_n_rad_s: float = 9.32
     q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
+    jacobian: str = task_space.TOTAL
 
     def __post_init__(self):
         s = self.SECTION
+        if self.jacobian not in task_space.NAMED and not Path(self.jacobian).is_file():
+            _fail(s, "jacobian", f"{' or '.join(map(repr, task_space.NAMED))} or an existing "
+                  "file holding a (k, N) matrix", self.jacobian)
         if not math.isfinite(self.target_force_n):
             _fail(s, "target_force_n", "finite", self.target_force_n)
         a_d = _matrix(s, "a_d", self.a_d, (2, 2))
@@ -482,11 +492,27 @@ class Config:
         if not graphs.is_connected(self.adjacency()):
             _fail("consensus", "adjacency", "a connected graph (the theorems need it)",
                   self.consensus.adjacency)
+        if self.task.jacobian == task_space.FORCE_MOMENT and n != len(
+                self.apparatus.pad_positions_m):
+            _fail("task", "jacobian", f"'total' or a file for {n} agents ('force_moment' takes "
+                  "its lever arms from the apparatus's 4 pads)", self.task.jacobian)
+        problem = task_space.defect(self.task_jacobian(), n)
+        if problem:
+            _fail("task", "jacobian", problem, self.task.jacobian)
 
     @property
     def nagent(self) -> int:
         """Number of agents N."""
         return len(self.agents.names)
+
+    def task_jacobian(self) -> np.ndarray:
+        """(k, N) task Jacobian J of `task.jacobian` (checked in __post_init__)."""
+        name = self.task.jacobian
+        if name == task_space.TOTAL:
+            return task_space.total(self.nagent)
+        if name == task_space.FORCE_MOMENT:
+            return task_space.force_moment(np.array(self.apparatus.pad_positions_m))
+        return _read_matrix(Path(name))
 
     def adjacency(self) -> np.ndarray:
         """(N, N) adjacency matrix of the interaction graph."""
@@ -510,6 +536,19 @@ class Config:
             lines.extend(f"{key} = {toml_value(value)}" for key, value in values.items())
             lines.append("")
         return "\n".join(lines)
+
+
+def _read_matrix(path: Path) -> np.ndarray:
+    """A 2-D float matrix from a .npy or a comma/blank separated text file."""
+    try:
+        if path.suffix == ".npy":
+            mat = np.load(path, allow_pickle=False)
+        else:
+            text = path.read_text(encoding="utf-8")
+            mat = np.loadtxt(text.splitlines(), delimiter="," if "," in text else None, ndmin=2)
+        return np.asarray(mat, dtype=float)
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"task.jacobian: cannot read a matrix from {path}: {err}") from None
 
 
 def _plain(value: Any) -> Any:
