@@ -12,11 +12,12 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
-from controllers import checks, graphs
+from controllers import checks, graphs, task_space
 from controllers.estimation import process_noise_cov
 
 
@@ -67,6 +68,12 @@ class TaskConfig:
       omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
       q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the
         source gives none, I_2 is the default.
+      jacobian: the task variables r = J y the task-level law acts on
+        (`controllers.task_space`): "total" (the paper's: the team's force,
+        J = 1_N^T), "force_moment" (total force and the moment about the
+        fulcrum, J = [1_N^T; l^T], lever arms l = apparatus.pad_positions_m,
+        4 agents), or the path of a file holding a (k, N) matrix of full row
+        rank k < N (.npy, or text with comma or blank separated columns).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -77,9 +84,13 @@ class TaskConfig:
     zeta: float = 0.72
     omega_n_rad_s: float = 9.32
     q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
+    jacobian: str = task_space.TOTAL
 
     def __post_init__(self):
         s = self.SECTION
+        if self.jacobian not in task_space.NAMED and not Path(self.jacobian).is_file():
+            checks.fail("jacobian", f"{' or '.join(map(repr, task_space.NAMED))} or an existing "
+                        "file holding a (k, N) matrix", self.jacobian, section=s)
         if not math.isfinite(self.target_force_n):
             checks.fail("target_force_n", "finite", self.target_force_n, section=s)
         a_d = checks.matrix("a_d", self.a_d, (2, 2), section=s)

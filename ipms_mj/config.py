@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import checks, graphs
+from controllers import checks, graphs, task_space
 from controllers.checks import CheckError, ConfigError
 from controllers.law import LawParams
 from controllers.settings import (
@@ -239,6 +239,14 @@ class Config:
         if not graphs.is_connected(self.adjacency()):
             checks.fail("adjacency", "a connected graph (the theorems need it)",
                         consensus.adjacency, section="consensus")
+        if self.task.jacobian == task_space.FORCE_MOMENT and n != len(
+                self.apparatus.pad_positions_m):
+            checks.fail("jacobian", f"'total' or a file for {n} agents ('force_moment' takes "
+                        "its lever arms from the apparatus's 4 pads)", self.task.jacobian,
+                        section="task")
+        problem = task_space.defect(self.task_jacobian(), n)
+        if problem:
+            checks.fail("jacobian", problem, self.task.jacobian, section="task")
 
     @property
     def nagent(self) -> int:
@@ -254,6 +262,15 @@ class Config:
         """
         self.analysis.check_trials(duration_s=self.trial.duration_s,
                                    control_rate_hz=self.trial.control_rate_hz)
+
+    def task_jacobian(self) -> np.ndarray:
+        """(k, N) task Jacobian J of `task.jacobian` (checked in __post_init__)."""
+        name = self.task.jacobian
+        if name == task_space.TOTAL:
+            return task_space.total(self.nagent)
+        if name == task_space.FORCE_MOMENT:
+            return task_space.force_moment(np.array(self.apparatus.pad_positions_m))
+        return _read_matrix(Path(name))
 
     def adjacency(self) -> np.ndarray:
         """(N, N) adjacency matrix of the interaction graph."""
@@ -289,6 +306,19 @@ def law_params(config: Config) -> LawParams:
         q_task=np.array(config.task.q_task), target_force_n=config.task.target_force_n,
         eta=config.consensus.eta, adjacency=config.adjacency(), q_d=process_cov(config),
         measurement_var=config.noise.measurement_var, p0=np.array(config.estimation.p0))
+
+
+def _read_matrix(path: Path) -> np.ndarray:
+    """A 2-D float matrix from a .npy or a comma/blank separated text file."""
+    try:
+        if path.suffix == ".npy":
+            mat = np.load(path, allow_pickle=False)
+        else:
+            text = path.read_text(encoding="utf-8")
+            mat = np.loadtxt(text.splitlines(), delimiter="," if "," in text else None, ndmin=2)
+        return np.asarray(mat, dtype=float)
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"task.jacobian: cannot read a matrix from {path}: {err}") from None
 
 
 def _plain(value: Any) -> Any:
