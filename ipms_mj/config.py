@@ -3,8 +3,8 @@
 Every number that model.md leaves open is a field of a frozen, self-checking
 section, documented where it is defined: the law's (task, consensus, noise,
 estimation) in `controllers.settings`, the analyses' in
-`ipms_mj.analysis.settings`, the apparatus's in `ipms_mj.plants.params`, and
-here the run's own (trial, agents, shares, recording). This module composes
+`ipms_mj.analysis.settings`, the apparatus's in `ipms_mj.plants.params`, the
+shares' in `ipms_mj.shares`, and here the run's own (trial, agents, recording). This module composes
 them (`_SECTIONS`, `Config`), checks what spans sections, reads and writes TOML
 and parses ``--set``. Dotted keys (``consensus.eta``) name ``section.field``;
 they are what ``ipms-mj config show`` prints and what ``--set`` accepts. A bad
@@ -41,6 +41,7 @@ from controllers.settings import (
 )
 from ipms_mj.analysis.settings import AnalysisConfig
 from ipms_mj.plants.params import ApparatusParams
+from ipms_mj.shares import PAPER_SHARE_COVARIANCE, SharesConfig
 
 __all__ = [
     "AgentsConfig", "AnalysisConfig", "ApparatusParams", "Config", "ConfigError",
@@ -116,54 +117,6 @@ class AgentsConfig:
         if len(set(self.names)) != len(self.names) or not all(self.names):
             checks.fail("names", "distinct non-empty names", list(self.names),
                         section=self.SECTION)
-
-
-PAPER_SHARE_COVARIANCE = (
-    (0.0242, 0.0038, -0.0069, -0.0106),
-    (0.0038, 0.0217, -0.0072, -0.0087),
-    (-0.0069, -0.0072, 0.0270, -0.0015),
-    (-0.0106, -0.0087, -0.0015, 0.0335),
-)
-"""C_m of model.md section 6."""
-
-SHARE_SUM_TOLERANCE = 1e-3
-"""|sum(s) - 1| allowed for fixed shares before they are normalised: published
-shares are printed to 4 decimals (the representative trial's sum to 0.9999)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class SharesConfig:
-    """Sharing ratios s, model.md section 6.
-
-    Attributes:
-      fixed: if non-empty, every trial uses these N shares (each in [0, 1],
-        sum 1 within `SHARE_SUM_TOLERANCE`, then normalised to sum exactly 1).
-        If empty, shares are drawn per trial: N(1/N, covariance) truncated to
-        [0, 1]^N by rejection, then normalised to sum 1.
-      covariance: C_m, N x N, symmetric positive definite. The default is the
-        paper's C_m, for N = 4 only: with another number of agents it must be
-        set (even with fixed shares), or the config is refused naming it.
-      max_draws: rejection-sampling attempts per trial before giving up.
-    """
-
-    SECTION: ClassVar[str] = "shares"
-    fixed: tuple[float, ...] = ()
-    covariance: tuple[tuple[float, ...], ...] = PAPER_SHARE_COVARIANCE
-    max_draws: int = 10_000
-
-    def __post_init__(self):
-        s = self.SECTION
-        fixed = np.array(self.fixed, dtype=float)
-        if fixed.size:
-            if fixed.ndim != 1 or not np.all((fixed >= 0) & (fixed <= 1)):
-                checks.fail("fixed", "shares each in [0, 1]", list(self.fixed), section=s)
-            if abs(fixed.sum() - 1.0) > SHARE_SUM_TOLERANCE:
-                checks.fail("fixed", f"shares summing to 1 (+- {SHARE_SUM_TOLERANCE:g})",
-                            list(self.fixed), section=s)
-        checks.matrix("covariance", self.covariance, section=s)
-        checks.spd("covariance", self.covariance, section=s)
-        if self.max_draws < 1:
-            checks.fail("max_draws", "an integer >= 1", self.max_draws, section=s)
 
 
 @dataclasses.dataclass(frozen=True)
