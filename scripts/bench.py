@@ -161,14 +161,7 @@ def bench_ideal(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, f
 def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
     """Time of `summarize` on an ideal batch, with the config's analysis section."""
     trials = runner.run(cfg, ntrial=ntrial, seed=1)
-    settings = cfg.analysis.settings(trials.t)
-
-    def summarize():
-        analysis.summarize(trials.t, trials.force, settings,
-                           target_force_n=cfg.task.target_force_n,
-                           trial_ids=trials.trial_index, agent_names=trials.agent_names)
-
-    return {"analysis_s": _best(summarize, repeat)}
+    return {"analysis_s": _best(lambda: analysis.summarize_trials(trials, cfg), repeat)}
 
 
 def bench_predict(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
