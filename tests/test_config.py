@@ -8,6 +8,7 @@ from conftest import make_config
 
 from ipms_mj import config as config_mod
 from ipms_mj import presets
+from ipms_mj.analysis import AnalysisError, AnalysisSettings
 
 BAD = [
     ("consensus.eta=0", "consensus.eta: must be a finite number > 0, got 0.0"),
@@ -91,3 +92,17 @@ def test_bad_toml_names_the_file(tmp_path):
         config_mod.load(path)
     with pytest.raises(config_mod.ConfigError, match="cannot read"):
         config_mod.load(tmp_path / "missing.toml")
+
+
+def test_one_error_style_bare_field_alone_section_in_a_config():
+    """A settings type used alone names the bare field; composed in a config, section.field."""
+    with pytest.raises(config_mod.ConfigError) as alone:
+        config_mod.ApparatusParams(finger_mass_kg=0.0)
+    assert str(alone.value) == "finger_mass_kg must be in (0, inf), got 0.0"
+    with pytest.raises(config_mod.ConfigError) as composed:
+        make_config("apparatus.finger_mass_kg=0")
+    assert str(composed.value) == "apparatus.finger_mass_kg: must be in (0, inf), got 0.0"
+    assert (composed.value.section, composed.value.key, composed.value.got) == (
+        "apparatus", "finger_mass_kg", 0.0)
+    with pytest.raises(AnalysisError, match=r"^team_output must be one of \['average', 'sum'\]"):
+        AnalysisSettings(team_output="mean")

@@ -18,8 +18,20 @@ def _importing(pattern: str) -> set[str]:
 
 def test_controllers_import_neither_mujoco_nor_ipms_mj():
     code = ("import sys, controllers.law, controllers.graphs, controllers.consensus, "
-            "controllers.estimation, controllers.task_level; "
+            "controllers.estimation, controllers.task_level, controllers.checks, "
+            "controllers.settings; "
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mujoco', 'ipms_mj')); "
+            "print(bad); sys.exit(bool(bad))")
+    result = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_the_config_holds_the_apparatus_params_without_mujoco():
+    """config composes plants/params.py; plants/__init__ must stay light for that."""
+    code = ("import sys, ipms_mj.config; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'mujoco' "
+            "or m in ('ipms_mj.plants.apparatus', 'ipms_mj.plants.mjcf')); "
             "print(bad); sys.exit(bool(bad))")
     result = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
                             text=True)
