@@ -29,7 +29,7 @@ the allocator reuses it afterwards). JSON keys are stable:
   closed-loop apparatus batch (`runner.run(..., plant=APPARATUS)`: controller,
   noise and recording included), 182 trials x 3 s.
 - apparatus_open_steps_per_s: the same model, trials and call pattern
-  (one `Batch.step` per block of `apparatus.BLOCK_STEPS` control periods)
+  (one `Batch.step` per block of `plants.base.BLOCK_STEPS` control periods)
   with constant controls (target plus preload) and no control callback.
   Like the closed loop, it runs with MuJoCo's profiling timers off
   (`ipms_mj._native.mjlib.timers_off`), so that both measure the same physics.
@@ -105,8 +105,8 @@ from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj._native.mjlib import timers_off
 from ipms_mj._native.replay import replay, step_blocks
-from ipms_mj.plants import apparatus
-from ipms_mj.plants.ideal import BLOCK_STEPS
+from ipms_mj.plants import apparatus, mjcf
+from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.streams import trial_generators
 from ipms_mj.theory import setup, share_moments
 
@@ -211,7 +211,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
                     full_size: bool = True) -> dict[str, float]:
     """Closed-loop apparatus throughput over open-loop Batch.step with constant controls."""
     short = config_mod.from_dict({"trial": {"duration_s": min(3.0, cfg.trial.duration_s)}}, cfg)
-    model = apparatus.build(short.apparatus)
+    model = mjcf.build_model(short.apparatus)
     nsub = apparatus.substeps(short.trial.dt_s, short.apparatus.timestep_s)
     nstep = short.trial.nstep
     physics_steps = ntrial * nsub * (nstep - 1)
@@ -226,7 +226,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         batch = fresh_batch()
         batch.bind("ctrl")[:] = short.task.target_force_n + short.apparatus.preload_n
         with contextlib.nullcontext() if timers else timers_off():
-            step_blocks(batch, nstep, nsub, apparatus.BLOCK_STEPS)
+            step_blocks(batch, nstep, nsub, BLOCK_STEPS)
 
     def closed_loop():
         return runner.run(short, ntrial=ntrial, seed=1, plant=runner.Plant.APPARATUS,
@@ -239,7 +239,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         batch = fresh_batch()
         qpos = batch.bind("qpos")
         qpos[:, :] = closed.qpos[:, 0]  # the closed loop's start (fingers at the preload)
-        replay(batch, commands, nsub, apparatus.BLOCK_STEPS)
+        replay(batch, commands, nsub, BLOCK_STEPS)
         return qpos
 
     def timed(fn: Callable[[], object]) -> float:

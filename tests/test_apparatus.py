@@ -12,6 +12,7 @@ from ipms_mj import config as config_mod
 from ipms_mj import presets, runner
 from ipms_mj.laws import process_cov
 from ipms_mj.plants import apparatus
+from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.runner import Plant
 from ipms_mj.trials import AGENT_SIGNALS
 
@@ -177,7 +178,7 @@ def test_unstable_physics_fails_its_trial_only(monkeypatch, tmp_path):
     monkeypatch.setattr(mujoco.batch, "Batch", Spy)
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
     step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
-    assert step.tolist() == [-1, apparatus.BLOCK_STEPS, -1]
+    assert step.tolist() == [-1, BLOCK_STEPS, -1]
     assert messages[0] == messages[2] == ""
     assert messages[1].startswith("MuJoCo warning mjWARN_BADQVEL (unstable physics) at step 128 ")
 
@@ -199,5 +200,5 @@ def test_nan_in_the_loop_fails_its_trial_at_that_sample(monkeypatch):
     apparatus_context = apparatus.ApparatusPlant._context
     monkeypatch.setattr(apparatus.ApparatusPlant, "_context", context)
     step, messages = _simulate(make_config("trial.duration_s=0.5"), progress=progress)
-    assert step.tolist() == [-1, -1, apparatus.BLOCK_STEPS]
-    assert messages[2].startswith(f"state became NaN or inf at step {apparatus.BLOCK_STEPS} ")
+    assert step.tolist() == [-1, -1, BLOCK_STEPS]
+    assert messages[2].startswith(f"state became NaN or inf at step {BLOCK_STEPS} ")

@@ -11,7 +11,7 @@ from conftest import make_config
 
 from ipms_mj._native import callback, mjlayout
 from ipms_mj._native.mjlib import library
-from ipms_mj.plants import apparatus
+from ipms_mj.plants import mjcf
 
 _FOREIGN = """
 <mujoco>
@@ -26,7 +26,7 @@ _FOREIGN = """
 
 
 def test_offsets_read_the_fields_of_a_live_model():
-    model = apparatus.build(make_config().apparatus)
+    model = mjcf.build_model(make_config().apparatus)
     mjlayout.check(model)  # raises if any offset is wrong
     data = mujoco.MjData(model)
     address = data._address + mjlayout.data_offsets()["ctrl"]
@@ -34,7 +34,7 @@ def test_offsets_read_the_fields_of_a_live_model():
 
 
 def test_a_wrong_offset_is_refused(monkeypatch):
-    model = apparatus.build(make_config().apparatus)
+    model = mjcf.build_model(make_config().apparatus)
     offsets = dict(mjlayout.data_offsets())
     offsets["sensordata"] += 8
     monkeypatch.setattr(mjlayout, "data_offsets", lambda: offsets)

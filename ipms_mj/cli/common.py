@@ -12,13 +12,11 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import mujoco
-
 from ipms_mj import config as config_mod
 from ipms_mj import presets
 from ipms_mj.apparatus_params import Condition
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
-from ipms_mj.plants import apparatus
+from ipms_mj.plants import mjcf
 from ipms_mj.runner import Plant
 from ipms_mj.trials import Trials
 
@@ -208,11 +206,6 @@ def live_warning() -> Iterator[None]:
         print(f"warning: {err}; the file is complete", file=sys.stderr)
 
 
-def apparatus_model(config: config_mod.Config) -> mujoco.MjModel:
-    """The model the apparatus plant simulates for `config`, for the 3D part of a recording."""
-    return apparatus.build(config.apparatus)
-
-
 def scene(trials: Trials, config: config_mod.Config) -> dict:
     """``model=`` and ``qpos=`` of `record_trials` when the plant reported joint positions.
 
@@ -221,7 +214,7 @@ def scene(trials: Trials, config: config_mod.Config) -> dict:
     """
     if "qpos" not in trials.extra:
         return {}
-    return {"model": apparatus_model(config), "qpos": trials.extra["qpos"]}
+    return {"model": mjcf.build_model(config.apparatus), "qpos": trials.extra["qpos"]}
 
 
 def write_recording(path: Path, trials: Trials, config: config_mod.Config,

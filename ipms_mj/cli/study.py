@@ -18,7 +18,6 @@ from ipms_mj.cli.common import (
     RECORDING_NAME,
     InputError,
     Progress,
-    apparatus_model,
     checked_rrd,
     config_args,
     dask_args,
@@ -28,6 +27,7 @@ from ipms_mj.cli.common import (
     resolve_config,
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
+from ipms_mj.plants import mjcf
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView
@@ -145,7 +145,8 @@ def _record_both(path: Path, cmp: compare_mod.Comparison, cfg: config_mod.Config
     ids = (int(cmp.ideal.trial_index[0]),)
     parts = [record.PlantPart(prefix="ideal/", trials=cmp.ideal, trial_ids=ids),
              record.PlantPart(prefix="apparatus/", trials=cmp.apparatus, trial_ids=ids,
-                              model=apparatus_model(cfg), qpos=cmp.apparatus.extra["qpos"])]
+                              model=mjcf.build_model(cfg.apparatus),
+                              qpos=cmp.apparatus.extra["qpos"])]
     with live_warning():
         record.record_plants(path, parts, display_rate_hz=cfg.recording.display_rate_hz,
                              steady_window_s=cfg.analysis.steady_s, live=live)

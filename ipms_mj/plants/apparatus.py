@@ -48,16 +48,11 @@ from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.laws import law_params
 from ipms_mj.plants import base, mjcf
+from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.streams import Noise
-
-BLOCK_STEPS = 128
-"""Control steps per `Batch.step` call."""
 
 CONTACT_EPS_N = 1e-9
 """A pad force at or below this counts as no contact (N)."""
-
-SIGNALS = ("contact_force", "actuator_force", "beam_angle", "qpos")
-"""Apparatus signals the plant records beside the common ones."""
 
 
 def substeps(dt_s: float, timestep_s: float) -> int:
@@ -88,11 +83,6 @@ def check(config: Config) -> None:
     substeps(config.trial.dt_s, config.apparatus.timestep_s)
 
 
-def build(params: ApparatusParams) -> mujoco.MjModel:
-    """The compiled apparatus model of these parameters."""
-    return mjcf.build_model(params)
-
-
 class ApparatusPlant:
     """The law closing the loop on the MuJoCo seesaw (`base.PlantProtocol`).
 
@@ -116,7 +106,7 @@ class ApparatusPlant:
                               f"{list(FINGER_NAMES)}, got {law.nagent} agents")
         self.law, self.params, self.threads = law, params, threads
         self.nsub = substeps(law.dt_s, params.timestep_s)
-        self.model = build(params)
+        self.model = mjcf.build_model(params)
         mjlayout.check(self.model)
         self._ids = mjcf.ApparatusIds.from_model(self.model)
 
@@ -127,7 +117,7 @@ class ApparatusPlant:
         return cls(law_params(config), config.apparatus, threads=threads)
 
     def empty(self, ntrial: int) -> dict[str, np.ndarray]:
-        """The `base.COMMON` arrays, then `SIGNALS`, of `ntrial` trials, uninitialised."""
+        """The `base.COMMON` arrays, then the apparatus's own (`simulate`), uninitialised."""
         nstep, n = self.law.nstep, self.law.nagent
         arrays = base.common_arrays(ntrial, nstep, n)
         arrays.update(contact_force=np.empty((ntrial, nstep, n)),
@@ -143,7 +133,7 @@ class ApparatusPlant:
 
         The controller runs inside the physics (`ipms_mj._native.callback`);
         each `Batch.step` call advances a block of `BLOCK_STEPS` control
-        periods. The chunk's arrays are the common ones, then `SIGNALS`:
+        periods. The chunk's arrays are the common ones, then the apparatus's own:
         contact_force (ntrial, nstep, 4) the pad forces, noise-free, with the
         preload, N (``force`` is the same tared: minus its value at t = 0);
         actuator_force (ntrial, nstep, 4) the force command applied over

@@ -17,6 +17,11 @@ import numpy as np
 from ipms_mj.config import Config
 from ipms_mj.streams import Noise
 
+BLOCK_STEPS = 128
+"""Control steps a plant simulates per block: one compiled call (the ideal
+plant's kernel on one noise block, whose buffers stay in cache; the
+apparatus's `Batch.step`), then one failure check and one progress report."""
+
 COMMON = ("force", "rate", "measured", "estimate", "estimate_rate", "u", "a_task", "u_perp")
 """Arrays every plant's chunk holds: (ntrial, nstep, N) true force y (N), its rate
 (N/s), measured force (N), the posterior estimates yhat (N) and ydothat (N/s),

@@ -15,11 +15,8 @@ from controllers.law import LawParams, TeamController
 from ipms_mj.config import Config
 from ipms_mj.laws import law_params
 from ipms_mj.plants import base
+from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.streams import Noise
-
-BLOCK_STEPS = 128
-"""Steps per noise block (its buffers stay in cache), per compiled call and per
-NaN/inf check."""
 
 _CHECKED = ("force", "rate", "measured", "estimate", "estimate_rate", "u")
 """The arrays whose first non-finite sample dates a trial's failure."""

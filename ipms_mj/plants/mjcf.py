@@ -165,21 +165,17 @@ class ApparatusIds:
         actuator_id: each finger's actuator, the index into ctrl (N, pressing
             force) and actuator_force.
         finger_qpos_adr: qpos index of each finger's slide joint (m, downward).
-        finger_dof_adr: qvel index of each finger's slide joint (m/s, downward).
         beam_qpos_adr: qpos index of the beam hinge (rad, positive tilts B's end
             down).
         beam_angle_adr: sensordata index of the `beam_angle` sensor (rad).
-        beam_lock_id: equality id of `beam_lock`; eq_active 1 is FIXED.
     """
 
     pad_force_adr: np.ndarray
     touch_adr: np.ndarray
     actuator_id: np.ndarray
     finger_qpos_adr: np.ndarray
-    finger_dof_adr: np.ndarray
     beam_qpos_adr: int
     beam_angle_adr: int
-    beam_lock_id: int
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> ApparatusIds:
@@ -206,10 +202,8 @@ class ApparatusIds:
             touch_adr=per_finger(lambda n: model.sensor(f"{n}_touch").adr[0]),
             actuator_id=per_finger(lambda n: model.actuator(n).id),
             finger_qpos_adr=per_finger(lambda n: model.joint(f"{n}_slide").qposadr[0]),
-            finger_dof_adr=per_finger(lambda n: model.joint(f"{n}_slide").dofadr[0]),
             beam_qpos_adr=int(model.joint("beam_hinge").qposadr[0]),
             beam_angle_adr=int(model.sensor("beam_angle").adr[0]),
-            beam_lock_id=int(model.equality("beam_lock").id),
         )
 
 
