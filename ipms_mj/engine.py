@@ -17,21 +17,18 @@ import dataclasses
 import errno
 import logging
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ipms_mj.config import Config
-from ipms_mj.runner import Plant, iter_chunks, run
+from ipms_mj.runner import Plant, Progress, iter_chunks, run
 from ipms_mj.store.zarrstore import TrialStore
 from ipms_mj.trials import Trials
 
 if TYPE_CHECKING:
     from distributed import Client
-
-Progress = Callable[[int], None]
-"""Called with the number of trial-steps just completed."""
 
 _FULL_DISK = (errno.ENOSPC, errno.EDQUOT)
 

@@ -11,6 +11,7 @@ arrays into `Trials`: `iter_chunks` yields them one by one, `run` joins them.
 from __future__ import annotations
 
 import enum
+import operator
 from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
@@ -29,6 +30,9 @@ class Plant(enum.Enum):
     IDEAL = "ideal"
     APPARATUS = "apparatus"
 
+
+Progress = Callable[[int], None]
+"""A run's progress callback: called with the number of trial-steps just completed."""
 
 PLANTS: dict[Plant, type[base.PlantProtocol]] = {Plant.IDEAL: ideal.IdealPlant,
                                                  Plant.APPARATUS: apparatus.ApparatusPlant}
@@ -60,7 +64,7 @@ def run(
     first_trial: int = 0,
     chunk_size: int = 256,
     threads: int = 0,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress | None = None,
 ) -> Trials:
     """Simulate trials first_trial .. first_trial + ntrial - 1 of a run.
 
@@ -102,7 +106,7 @@ def iter_chunks(
     first_trial: int = 0,
     chunk_size: int = 256,
     threads: int = 0,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress | None = None,
 ) -> Iterator[Trials]:
     """The trials of `run`, one `Trials` per chunk of `chunk_size` trials, in order.
 
@@ -135,7 +139,7 @@ def _plant(config: Config, *, ntrial: int, seed: int, plant: Plant, chunk_size: 
 
 
 def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, trials: range,  # noqa: PLR0913
-               chunk_size: int, progress: Callable[[int], None] | None,
+               chunk_size: int, progress: Progress | None,
                whole: dict[str, np.ndarray] | None,
                ) -> Iterator[tuple[np.ndarray, np.ndarray, base.Chunk]]:
     """(trial ids, shares (ntrial, N), chunk) of `trials`, `chunk_size` at a time.
@@ -184,8 +188,28 @@ def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chu
     )
 
 
+def at_least(value: int | str, low: int) -> int:
+    """`value` (an integer, or its decimal text) as an int, if it is >= `low`.
+
+    The one integer check of a run's arguments, here and on the command line
+    (`ipms_mj.cli.common.positive_int`).
+
+    Raises:
+      ValueError: ``must be an integer >= LOW, got VALUE``.
+    """
+    try:
+        number = int(value) if isinstance(value, str) else operator.index(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"must be an integer >= {low}, got {value!r}") from None
+    if number < low:
+        raise ValueError(f"must be an integer >= {low}, got {number}")
+    return number
+
+
 def _check_args(*, ntrial: int, seed: int, chunk_size: int, threads: int) -> None:
     for name, value, low in (("ntrial", ntrial, 1), ("seed", seed, 0),
                              ("chunk_size", chunk_size, 1), ("threads", threads, 0)):
-        if value < low:
-            raise ValueError(f"{name}: must be an integer >= {low}, got {value}")
+        try:
+            at_least(value, low)
+        except ValueError as err:
+            raise ValueError(f"{name}: {err}") from None

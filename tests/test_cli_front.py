@@ -146,7 +146,7 @@ def test_sweep_into_a_finished_sweep_without_resume_is_refused(tmp_path, capsys)
 def test_progress_counts_writing_and_analysis(tmp_path, monkeypatch):
     bars = []
 
-    class Spy(cli.runs.Progress):
+    class Spy(cli.runs.ProgressBar):
         def __init__(self, total, label):
             super().__init__(total, label)
             self.seen = []
@@ -156,7 +156,7 @@ def test_progress_counts_writing_and_analysis(tmp_path, monkeypatch):
             super().__call__(amount)
             self.seen.append(self.done)
 
-    monkeypatch.setattr(cli.runs, "Progress", Spy)
+    monkeypatch.setattr(cli.runs, "ProgressBar", Spy)
     assert cli.main(["batch", "--trials", "3", "--chunk", "1", "--out", str(tmp_path / "p"),
                      *SHORT]) == 0
     (bar,) = bars

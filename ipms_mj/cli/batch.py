@@ -17,7 +17,7 @@ from ipms_mj.cli.common import (
     EXIT_RUN_STOPPED,
     SUMMARY_NAME,
     InputError,
-    Progress,
+    ProgressBar,
     checked_rrd,
     dask_args,
     nonnegative_int,
@@ -181,7 +181,7 @@ def _stopped(err: Exception) -> str:
 
 
 def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
-                      progress: Progress) -> dict:
+                      progress: ProgressBar) -> dict:
     """summary.json of the store's trials, read one chunk at a time (memory: one chunk).
 
     The bar's units after the simulation (`runinfo.WRITE_UNITS_PER_STEP`) go

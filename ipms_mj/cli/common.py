@@ -17,7 +17,7 @@ from ipms_mj import presets
 from ipms_mj.apparatus_params import Condition
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
 from ipms_mj.plants import mjcf
-from ipms_mj.runner import Plant
+from ipms_mj.runner import Plant, at_least
 from ipms_mj.trials import Trials
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
@@ -44,23 +44,21 @@ class InputError(Exception):
     """Bad input found before any work started."""
 
 
-def nonnegative_int(text: str) -> int:
-    """Argument type: an integer >= 0."""
+def _int_at_least(text: str, low: int) -> int:
     try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
+        return at_least(text, low)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def nonnegative_int(text: str) -> int:
+    """Argument type: an integer >= 0 (`ipms_mj.runner.at_least`)."""
+    return _int_at_least(text, 0)
 
 
 def positive_int(text: str) -> int:
-    """Argument type: an integer >= 1."""
-    value = nonnegative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
+    """Argument type: an integer >= 1 (`ipms_mj.runner.at_least`)."""
+    return _int_at_least(text, 1)
 
 
 def _float(text: str, *, minimum: float, strict: bool) -> float:
@@ -141,8 +139,12 @@ def dask_args(parser: argparse.ArgumentParser) -> None:
                             "--out)")
 
 
-class Progress:
-    """A progress bar on stderr, drawn only when stderr is a terminal."""
+class ProgressBar:
+    """A progress bar on stderr, drawn only when stderr is a terminal.
+
+    An instance is a `ipms_mj.runner.Progress` callback: called with the
+    number of units (e.g. trial-steps) just done.
+    """
 
     def __init__(self, total: int, label: str):
         """Start a bar for `total` units of work."""

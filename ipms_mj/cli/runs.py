@@ -17,7 +17,7 @@ from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     SUMMARY_NAME,
-    Progress,
+    ProgressBar,
     checked_rrd,
     resolve_config,
     run_args,
@@ -101,10 +101,10 @@ def exit_status(failures: dict[int, str], ntrial: int) -> int:
     return 0
 
 
-def run_progress(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int) -> Progress:
+def run_progress(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int) -> ProgressBar:
     """A progress bar over the whole run: simulation, then writing and the summary."""
     steps = ntrial * cfg.trial.nstep
-    return Progress(round(steps * (1 + runinfo.WRITE_UNITS_PER_STEP)),
+    return ProgressBar(round(steps * (1 + runinfo.WRITE_UNITS_PER_STEP)),
                     f"{args.plant.value} x{ntrial}")
 
 

@@ -17,7 +17,7 @@ from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     InputError,
-    Progress,
+    ProgressBar,
     checked_rrd,
     config_args,
     dask_args,
@@ -161,7 +161,7 @@ def run_compare(args: argparse.Namespace) -> int:
     _check_memory(cfg, args.trials, out)
     rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
     live = live_view(args, rrd)
-    progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
+    progress = ProgressBar(compare_mod.compare_units(cfg, ntrial=args.trials),
                         f"compare x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed,
@@ -207,7 +207,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     points = compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked
     out = outdir.claim(args)
     _check_memory(max(points, key=lambda p: p.config.trial.nstep).config, args.trials, out)
-    progress = Progress(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
+    progress = ProgressBar(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:
             result = compare_mod.sweep(cfg, grid, ntrial=args.trials, seed=args.seed,
@@ -229,7 +229,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = outdir.claim(args)
     _check_memory(cfg, args.trials, out)
-    progress = Progress(compare_mod.reproduce_units(cfg, ntrial=args.trials),
+    progress = ProgressBar(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                         f"reproduce x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,

@@ -4,8 +4,9 @@ Both plants run on the same config and seed, so trial k of each draws the
 same shares and the same noise (`ipms_mj.runner`): every difference between
 them is the apparatus's physics. Definitions, units and file formats are in
 docs/compare.md. Nothing here prints or parses arguments; long calls take a
-``progress`` callback that receives a number of units done (trial-steps;
-`compare_units`, `sweep_units`, `reproduce_units` give the totals).
+``progress`` callback (`ipms_mj.runner.Progress`) that receives a number of
+units done (trial-steps; `compare_units`, `sweep_units`, `reproduce_units`
+give the totals).
 
 Modules, one job each:
 
@@ -23,7 +24,7 @@ Modules, one job each:
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import WINDOWS, BetweenPlants, PlantDifference
 from ipms_mj.compare.checks import check_config
-from ipms_mj.compare.comparison import PLANTS, Comparison, Progress, compare, compare_units
+from ipms_mj.compare.comparison import PLANTS, Comparison, compare, compare_units
 from ipms_mj.compare.grid import GridKey, SweepPoint, sweep_points
 from ipms_mj.compare.study import (
     TABLE_KEYS,
@@ -48,7 +49,6 @@ __all__ = [
     "Comparison",
     "GridKey",
     "PlantDifference",
-    "Progress",
     "SweepPoint",
     "SweepResult",
     "check_config",

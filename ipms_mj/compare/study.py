@@ -9,11 +9,12 @@ from typing import TYPE_CHECKING, Any
 from ipms_mj.apparatus_params import Condition
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
-from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
+from ipms_mj.compare.comparison import PLANTS, compare_units
 from ipms_mj.compare.paper_entries import Predictions, paper_entries
 from ipms_mj.compare.side_by_side import side_by_side_markdown
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.engine import run_trials
+from ipms_mj.runner import Progress
 
 if TYPE_CHECKING:
     from distributed import Client

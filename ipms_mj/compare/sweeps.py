@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 from ipms_mj import figures
 from ipms_mj.analysis import AnalysisError
 from ipms_mj.apparatus_params import ApparatusParams
-from ipms_mj.compare.comparison import Progress, _compare_with, _ideal, compare_units
+from ipms_mj.compare.comparison import _compare_with, _ideal, compare_units
 from ipms_mj.compare.grid import GridKey, SweepPoint, _axes, sweep_points
 from ipms_mj.compare.sweep_files import (
     SWEEP_CSV,
@@ -25,6 +25,7 @@ from ipms_mj.compare.sweep_files import (
     _write_sweep,
 )
 from ipms_mj.config import Config
+from ipms_mj.runner import Progress
 
 if TYPE_CHECKING:
     from distributed import Client
