@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis, engine, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, batch, export, fit, plot, runs, study
+from ipms_mj.cli import analyze, batch, compare_sweep_reproduce, export, fit, plot, runs
 from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -82,15 +82,17 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_parser(sub)
     export.add_parser(sub)
     plot.add_parser(sub)
-    study.add_parsers(sub)
+    compare_sweep_reproduce.add_parsers(sub)
     predict_cmd.add_parser(sub)
     fit.add_parsers(sub)
     return parser
 
 
 _COMMANDS = {"simulate": runs.simulate, "batch": batch.batch, "analyze": analyze.analyze,
-             "compare": study.run_compare, "sweep": study.run_sweep,
-             "reproduce": study.run_reproduce, "export": export.export, "plot": plot.plot,
+             "compare": compare_sweep_reproduce.run_compare,
+             "sweep": compare_sweep_reproduce.run_sweep,
+             "reproduce": compare_sweep_reproduce.run_reproduce,
+             "export": export.export, "plot": plot.plot,
              "predict": predict_cmd.predict, "fit-trial": fit.run_fit_trial,
              "fit": fit.run_fit}
 

@@ -12,10 +12,10 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from ipms_mj.record.apparatus import display_frames, eye_controls, log_apparatus, pad_site_ids
 from ipms_mj.record.blueprint import PlantLayout, default_blueprint
 from ipms_mj.record.live import LiveView
 from ipms_mj.record.paths import TrialPaths, clean_prefix
+from ipms_mj.record.scene3d import display_frames, eye_controls, log_apparatus, pad_site_ids
 from ipms_mj.record.series import log_series
 from ipms_mj.record.stream import atomic_recording, check_writable
 from ipms_mj.record.synergy import checked_ucm, ucm_ort

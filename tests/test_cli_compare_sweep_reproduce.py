@@ -9,7 +9,7 @@ import pytest
 from test_cli_record import entity_paths
 
 from ipms_mj import cli
-from ipms_mj.cli.study import parse_grid
+from ipms_mj.cli.compare_sweep_reproduce import parse_grid
 
 SHORT = ["--set", "trial.duration_s=3", "analysis.steady_s=[2,3]",
          "analysis.transient_s=[0.5,2]"]
