@@ -187,6 +187,23 @@ def prepare_out(path: Path) -> Path:
     return path
 
 
+def recorded_run_args(parser: argparse.ArgumentParser) -> None:
+    """Add --rrd PATH and --no-rrd, of a command that records by default (`default_rrd`)."""
+    rrd = parser.add_mutually_exclusive_group()
+    rrd.add_argument("--rrd", type=Path, metavar="PATH",
+                     help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
+    rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+
+
+def default_rrd(args: argparse.Namespace, out: Path) -> Path | None:
+    """The recording of `recorded_run_args`, checked (`checked_rrd`): --rrd, else out/recording.rrd.
+
+    Returns:
+      The path, or None with --no-rrd.
+    """
+    return None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+
+
 def checked_rrd(path: Path) -> Path:
     """`path`, once a recording can be written there (imports rerun, ~0.5 s)."""
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)

@@ -18,12 +18,13 @@ from ipms_mj.cli.common import (
     RECORDING_NAME,
     InputError,
     ProgressBar,
-    checked_rrd,
     config_args,
     dask_args,
+    default_rrd,
     live_warning,
     nonnegative_int,
     positive_int,
+    recorded_run_args,
     resolve_config,
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
@@ -57,10 +58,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         description="Run both plants on the same config, seeds, shares and noise; write "
                     "DIR/compare.json, DIR/compare.md, figures (PNG) and a recording of both "
                     f"plants, DIR/{RECORDING_NAME}.")
-    rrd = cmp.add_mutually_exclusive_group()
-    rrd.add_argument("--rrd", type=Path, metavar="PATH",
-                     help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
-    rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    recorded_run_args(cmp)
     live_args(cmp)
     _study_args(cmp, trials=10, out="runs/compare")
 
@@ -159,10 +157,10 @@ def run_compare(args: argparse.Namespace) -> int:
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = outdir.claim(args)
     _check_memory(cfg, args.trials, out)
-    rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    rrd = default_rrd(args, out)
     live = live_view(args, rrd)
     progress = ProgressBar(compare_mod.compare_units(cfg, ntrial=args.trials),
-                        f"compare x{args.trials}")
+                           f"compare x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed,
                                   threads=args.threads, progress=progress, client=client)
@@ -230,7 +228,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     out = outdir.claim(args)
     _check_memory(cfg, args.trials, out)
     progress = ProgressBar(compare_mod.reproduce_units(cfg, ntrial=args.trials),
-                        f"reproduce x{args.trials}")
+                           f"reproduce x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,
                                        threads=args.threads, progress=progress, client=client)

@@ -18,7 +18,8 @@ from ipms_mj.cli.common import (
     RECORDING_NAME,
     SUMMARY_NAME,
     ProgressBar,
-    checked_rrd,
+    default_rrd,
+    recorded_run_args,
     resolve_config,
     run_args,
     write_recording,
@@ -33,10 +34,7 @@ def simulate_parser(sub: argparse._SubParsersAction) -> None:
                          description="Run one trial, by default on the MuJoCo apparatus, and "
                                      f"write DIR/trials.npz, DIR/run.json, DIR/{SUMMARY_NAME} "
                                      f"and a Rerun recording, DIR/{RECORDING_NAME}.")
-    rrd = sim.add_mutually_exclusive_group()
-    rrd.add_argument("--rrd", type=Path, metavar="PATH",
-                     help=f"write the recording to PATH instead (default: DIR/{RECORDING_NAME})")
-    rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    recorded_run_args(sim)
     live_args(sim)
     run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
     outdir.add_overwrite(sim)
@@ -105,7 +103,7 @@ def run_progress(cfg: config_mod.Config, args: argparse.Namespace, ntrial: int) 
     """A progress bar over the whole run: simulation, then writing and the summary."""
     steps = ntrial * cfg.trial.nstep
     return ProgressBar(round(steps * (1 + runinfo.WRITE_UNITS_PER_STEP)),
-                    f"{args.plant.value} x{ntrial}")
+                       f"{args.plant.value} x{ntrial}")
 
 
 def simulate(args: argparse.Namespace) -> int:
@@ -113,7 +111,7 @@ def simulate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
     out = runinfo.start(args)
-    rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    rrd = default_rrd(args, out)
     live = live_view(args, rrd)
     progress = run_progress(cfg, args, 1)
     start = time.perf_counter()
