@@ -123,7 +123,7 @@ def test_threads_are_passed_to_the_runner(tmp_path, monkeypatch):
         return runner.iter_chunks(*args, **kwargs)
 
     monkeypatch.setattr(engine, "iter_chunks", recording_chunks)
-    monkeypatch.setattr(cli.runs, "run", recording_run)
+    monkeypatch.setattr(cli.simulate, "run", recording_run)
     assert cli.main(["batch", "--trials", "2", "--threads", "1", "--out", str(tmp_path / "b"),
                      *SHORT]) == 0
     assert cli.main(["simulate", "--no-rrd", "--out", str(tmp_path / "s"), *SHORT]) == 0

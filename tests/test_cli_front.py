@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from ipms_mj import cli, entry, provenance
-from ipms_mj.cli import outdir
+from ipms_mj.cli import run_output
 
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
@@ -140,13 +140,13 @@ def test_sweep_into_a_finished_sweep_without_resume_is_refused(tmp_path, capsys)
     assert code == cli.EXIT_BAD_INPUT
     assert "holds an earlier run's files (sweep.json); choose another directory or give " \
            "--overwrite to replace them, --resume to continue" in one_line_error(capsys, "sweep")
-    assert outdir.previous_run_files(out) == [out / "sweep.json"]
+    assert run_output.previous_run_files(out) == [out / "sweep.json"]
 
 
 def test_progress_counts_writing_and_analysis(tmp_path, monkeypatch):
     bars = []
 
-    class Spy(cli.runs.ProgressBar):
+    class Spy(run_output.ProgressBar):
         def __init__(self, total, label):
             super().__init__(total, label)
             self.seen = []
@@ -156,7 +156,7 @@ def test_progress_counts_writing_and_analysis(tmp_path, monkeypatch):
             super().__call__(amount)
             self.seen.append(self.done)
 
-    monkeypatch.setattr(cli.runs, "ProgressBar", Spy)
+    monkeypatch.setattr(run_output, "ProgressBar", Spy)
     assert cli.main(["batch", "--trials", "3", "--chunk", "1", "--out", str(tmp_path / "p"),
                      *SHORT]) == 0
     (bar,) = bars

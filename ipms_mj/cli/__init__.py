@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from ipms_mj import analysis, engine, provenance
 from ipms_mj import config as config_mod
 from ipms_mj.batch_summary import FAILED_KEY
-from ipms_mj.cli import analyze, batch, compare_sweep_reproduce, export, fit, plot, runs
+from ipms_mj.cli import analyze, batch, compare_sweep_reproduce, export, fit, plot, simulate
 from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
                               description="Print the fully resolved config as TOML; the output "
                                           "loads back with --config.")
     config_args(show)
-    runs.simulate_parser(sub)
+    simulate.simulate_parser(sub)
     batch.batch_parser(sub)
     analyze.add_parser(sub)
     export.add_parser(sub)
@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_COMMANDS = {"simulate": runs.simulate, "batch": batch.batch, "analyze": analyze.analyze,
+_COMMANDS = {"simulate": simulate.simulate, "batch": batch.batch, "analyze": analyze.analyze,
              "compare": compare_sweep_reproduce.run_compare,
              "sweep": compare_sweep_reproduce.run_sweep,
              "reproduce": compare_sweep_reproduce.run_reproduce,

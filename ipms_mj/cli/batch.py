@@ -12,7 +12,7 @@ import numpy as np
 from ipms_mj import config as config_mod
 from ipms_mj import engine, store
 from ipms_mj.batch_summary import summarize_trial_chunks, summarize_trials
-from ipms_mj.cli import outdir, runinfo
+from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
     EXIT_RUN_STOPPED,
     SUMMARY_NAME,
@@ -27,7 +27,7 @@ from ipms_mj.cli.common import (
     write_recording,
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
-from ipms_mj.cli.runs import exit_status, run_progress, write_run_json, write_summary
+from ipms_mj.cli.run_output import exit_status, run_progress, write_run_json, write_summary
 
 
 def batch_parser(sub: argparse._SubParsersAction) -> None:
@@ -61,7 +61,7 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
     live_args(batch)
     dask_args(batch)
     run_args(batch, default_out="runs/batch")
-    outdir.add_overwrite(batch)
+    run_output.add_overwrite(batch)
 
 
 def _rrd_trial_ids(args: argparse.Namespace) -> tuple[int, ...]:
@@ -115,7 +115,7 @@ def batch(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
     rrd_ids = _rrd_trial_ids(args)
-    out = runinfo.start(args)  # first: --rrd may point into it
+    out = run_output.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
     live = live_view(args, rrd)
     specs = store.plant_signals(cfg, args.plant)  # a 2-sample trial: also checks the plant
@@ -184,10 +184,10 @@ def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
                       progress: ProgressBar) -> dict:
     """summary.json of the store's trials, read one chunk at a time (memory: one chunk).
 
-    The bar's units after the simulation (`runinfo.WRITE_UNITS_PER_STEP`) go
+    The bar's units after the simulation (`run_output.WRITE_UNITS_PER_STEP`) go
     to this pass, chunk by chunk: the store's writes ran beside the simulation.
     """
-    per_trial = cfg.trial.nstep * runinfo.WRITE_UNITS_PER_STEP
+    per_trial = cfg.trial.nstep * run_output.WRITE_UNITS_PER_STEP
 
     def counted():
         seen = 0

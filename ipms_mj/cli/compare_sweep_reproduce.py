@@ -12,7 +12,7 @@ from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj import engine, store
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.cli import outdir
+from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
@@ -46,7 +46,7 @@ def _study_args(parser: argparse.ArgumentParser, *, trials: int, out: str) -> No
                         help="MuJoCo batch threads (default: 0, all cores)")
     parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
-    outdir.add_overwrite(parser)
+    run_output.add_overwrite(parser)
     dask_args(parser)
     config_args(parser)
 
@@ -155,7 +155,7 @@ def run_compare(args: argparse.Namespace) -> int:
     """Run ``compare``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(cfg, args.trials, out)
     rrd = default_rrd(args, out)
     live = live_view(args, rrd)
@@ -203,7 +203,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     grid = parse_grid(args.grid)
     points = compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(max(points, key=lambda p: p.config.trial.nstep).config, args.trials, out)
     progress = ProgressBar(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
@@ -225,7 +225,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(cfg, args.trials, out)
     progress = ProgressBar(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                            f"reproduce x{args.trials}")

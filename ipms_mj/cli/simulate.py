@@ -1,0 +1,60 @@
+"""``ipms-mj simulate``: one trial, its files, summary and recording."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from ipms_mj.batch_summary import summarize_trials
+from ipms_mj.cli import run_output
+from ipms_mj.cli.common import (
+    RECORDING_NAME,
+    SUMMARY_NAME,
+    default_rrd,
+    recorded_run_args,
+    resolve_config,
+    run_args,
+    write_recording,
+)
+from ipms_mj.cli.live import live_args, live_view, serve_live
+from ipms_mj.runner import Plant, run
+
+
+def simulate_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``simulate``."""
+    sim = sub.add_parser("simulate", help="run one trial (default: on the apparatus)",
+                         description="Run one trial, by default on the MuJoCo apparatus, and "
+                                     f"write DIR/trials.npz, DIR/run.json, DIR/{SUMMARY_NAME} "
+                                     f"and a Rerun recording, DIR/{RECORDING_NAME}.")
+    recorded_run_args(sim)
+    live_args(sim)
+    run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
+    run_output.add_overwrite(sim)
+
+
+def simulate(args: argparse.Namespace) -> int:
+    """Run ``simulate``: one trial, its files, summary and recording."""
+    cfg = resolve_config(args)
+    cfg.analysis.check_trials(cfg.trial)  # summary.json is written after the simulation
+    out = run_output.start(args)
+    rrd = default_rrd(args, out)
+    live = live_view(args, rrd)
+    progress = run_output.run_progress(cfg, args, 1)
+    start = time.perf_counter()
+    trials = run(cfg, ntrial=1, seed=args.seed, plant=args.plant, chunk_size=1,
+                 threads=args.threads, progress=progress)
+    wall_s = time.perf_counter() - start
+    trials.save(out / "trials.npz")
+    progress(round(trials.t.size * run_output.WRITE_UNITS_PER_STEP * run_output.SAVE_SHARE))
+    run_output.write_run_json(out, cfg, args, n_trials=trials.ntrial, failures=trials.failures,
+                              wall_s=wall_s)
+    print(f"{trials.ntrial} trial(s) x {trials.t[-1]:g} s in {wall_s:.2f} s -> "
+          f"{out / 'trials.npz'}, {out / 'run.json'}")
+    run_output.write_summary(out, lambda: summarize_trials(trials, cfg), command="simulate",
+                             run_id=args.run_id)
+    if rrd is not None:
+        write_recording(rrd, trials, cfg, tuple(trials.trial_index.tolist()),
+                        run_id=args.run_id, live=live)
+    progress.finish()
+    serve_live(live, args)
+    return run_output.exit_status(trials.failures, trials.ntrial)
