@@ -12,14 +12,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import mujoco
-
 from ipms_mj import config as config_mod
 from ipms_mj import presets
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
-from ipms_mj.plants import apparatus
+from ipms_mj.plants import mjcf
 from ipms_mj.plants.params import Condition
-from ipms_mj.runner import Plant
+from ipms_mj.runner import Plant, at_least
 from ipms_mj.trials import Trials
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
@@ -46,23 +44,21 @@ class InputError(Exception):
     """Bad input found before any work started."""
 
 
-def nonnegative_int(text: str) -> int:
-    """Argument type: an integer >= 0."""
+def _int_at_least(text: str, low: int) -> int:
     try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
+        return at_least(text, low)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def nonnegative_int(text: str) -> int:
+    """Argument type: an integer >= 0 (`ipms_mj.runner.at_least`)."""
+    return _int_at_least(text, 0)
 
 
 def positive_int(text: str) -> int:
-    """Argument type: an integer >= 1."""
-    value = nonnegative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
+    """Argument type: an integer >= 1 (`ipms_mj.runner.at_least`)."""
+    return _int_at_least(text, 1)
 
 
 def _float(text: str, *, minimum: float, strict: bool) -> float:
@@ -143,8 +139,12 @@ def dask_args(parser: argparse.ArgumentParser) -> None:
                             "--out)")
 
 
-class Progress:
-    """A progress bar on stderr, drawn only when stderr is a terminal."""
+class ProgressBar:
+    """A progress bar on stderr, drawn only when stderr is a terminal.
+
+    An instance is a `ipms_mj.runner.Progress` callback: called with the
+    number of units (e.g. trial-steps) just done.
+    """
 
     def __init__(self, total: int, label: str):
         """Start a bar for `total` units of work."""
@@ -187,6 +187,23 @@ def prepare_out(path: Path) -> Path:
     return path
 
 
+def recorded_run_args(parser: argparse.ArgumentParser) -> None:
+    """Add --rrd PATH and --no-rrd, of a command that records by default (`default_rrd`)."""
+    rrd = parser.add_mutually_exclusive_group()
+    rrd.add_argument("--rrd", type=Path, metavar="PATH",
+                     help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
+    rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+
+
+def default_rrd(args: argparse.Namespace, out: Path) -> Path | None:
+    """The recording of `recorded_run_args`, checked (`checked_rrd`): --rrd, else out/recording.rrd.
+
+    Returns:
+      The path, or None with --no-rrd.
+    """
+    return None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+
+
 def checked_rrd(path: Path) -> Path:
     """`path`, once a recording can be written there (imports rerun, ~0.5 s)."""
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
@@ -208,11 +225,6 @@ def live_warning() -> Iterator[None]:
         print(f"warning: {err}; the file is complete", file=sys.stderr)
 
 
-def apparatus_model(config: config_mod.Config) -> mujoco.MjModel:
-    """The model the apparatus plant simulates for `config`, for the 3D part of a recording."""
-    return apparatus.build(config.apparatus)
-
-
 def scene(trials: Trials, config: config_mod.Config) -> dict:
     """``model=`` and ``qpos=`` of `record_trials` when the plant reported joint positions.
 
@@ -221,7 +233,7 @@ def scene(trials: Trials, config: config_mod.Config) -> dict:
     """
     if "qpos" not in trials.extra:
         return {}
-    return {"model": apparatus_model(config), "qpos": trials.extra["qpos"]}
+    return {"model": mjcf.build_model(config.apparatus), "qpos": trials.extra["qpos"]}
 
 
 def write_recording(path: Path, trials: Trials, config: config_mod.Config,

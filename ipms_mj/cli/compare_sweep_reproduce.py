@@ -12,22 +12,23 @@ from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
 from ipms_mj import engine, store
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.cli import outdir
+from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
     RECORDING_NAME,
     InputError,
-    Progress,
-    apparatus_model,
-    checked_rrd,
+    ProgressBar,
     config_args,
     dask_args,
+    default_rrd,
     live_warning,
     nonnegative_int,
     positive_int,
+    recorded_run_args,
     resolve_config,
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
+from ipms_mj.plants import mjcf
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView
@@ -45,7 +46,7 @@ def _study_args(parser: argparse.ArgumentParser, *, trials: int, out: str) -> No
                         help="MuJoCo batch threads (default: 0, all cores)")
     parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
-    outdir.add_overwrite(parser)
+    run_output.add_overwrite(parser)
     dask_args(parser)
     config_args(parser)
 
@@ -57,10 +58,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         description="Run both plants on the same config, seeds, shares and noise; write "
                     "DIR/compare.json, DIR/compare.md, figures (PNG) and a recording of both "
                     f"plants, DIR/{RECORDING_NAME}.")
-    rrd = cmp.add_mutually_exclusive_group()
-    rrd.add_argument("--rrd", type=Path, metavar="PATH",
-                     help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
-    rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
+    recorded_run_args(cmp)
     live_args(cmp)
     _study_args(cmp, trials=10, out="runs/compare")
 
@@ -145,7 +143,8 @@ def _record_both(path: Path, cmp: compare_mod.Comparison, cfg: config_mod.Config
     ids = (int(cmp.ideal.trial_index[0]),)
     parts = [record.PlantPart(prefix="ideal/", trials=cmp.ideal, trial_ids=ids),
              record.PlantPart(prefix="apparatus/", trials=cmp.apparatus, trial_ids=ids,
-                              model=apparatus_model(cfg), qpos=cmp.apparatus.extra["qpos"])]
+                              model=mjcf.build_model(cfg.apparatus),
+                              qpos=cmp.apparatus.extra["qpos"])]
     with live_warning():
         record.record_plants(path, parts, display_rate_hz=cfg.recording.display_rate_hz,
                              steady_window_s=cfg.analysis.steady_s, live=live)
@@ -156,12 +155,12 @@ def run_compare(args: argparse.Namespace) -> int:
     """Run ``compare``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(cfg, args.trials, out)
-    rrd = None if args.no_rrd else checked_rrd(args.rrd or out / RECORDING_NAME)
+    rrd = default_rrd(args, out)
     live = live_view(args, rrd)
-    progress = Progress(compare_mod.compare_units(cfg, ntrial=args.trials),
-                        f"compare x{args.trials}")
+    progress = ProgressBar(compare_mod.compare_units(cfg, ntrial=args.trials),
+                           f"compare x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         cmp = compare_mod.compare(cfg, ntrial=args.trials, seed=args.seed,
                                   threads=args.threads, progress=progress, client=client)
@@ -204,9 +203,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     grid = parse_grid(args.grid)
     points = compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(max(points, key=lambda p: p.config.trial.nstep).config, args.trials, out)
-    progress = Progress(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
+    progress = ProgressBar(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:
             result = compare_mod.sweep(cfg, grid, ntrial=args.trials, seed=args.seed,
@@ -226,10 +225,10 @@ def run_reproduce(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
     cfg = resolve_config(args)
     compare_mod.check_config(cfg, ntrial=args.trials)
-    out = outdir.claim(args)
+    out = run_output.claim(args)
     _check_memory(cfg, args.trials, out)
-    progress = Progress(compare_mod.reproduce_units(cfg, ntrial=args.trials),
-                        f"reproduce x{args.trials}")
+    progress = ProgressBar(compare_mod.reproduce_units(cfg, ntrial=args.trials),
+                           f"reproduce x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
         result = compare_mod.reproduce(cfg, ntrial=args.trials, seed=args.seed,
                                        threads=args.threads, progress=progress, client=client)
