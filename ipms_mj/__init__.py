@@ -25,7 +25,7 @@ _EXPORTS = {
     "load_config": ("ipms_mj.config", "load"),
     "from_dict": ("ipms_mj.config", "from_dict"),
     "parse_set": ("ipms_mj.config", "parse_set"),
-    "preset": ("ipms_mj.presets", "preset"),
+    "preset": ("ipms_mj.config.presets", "preset"),
     "run": ("ipms_mj.runner", "run"),
     "Plant": ("ipms_mj.runner", "Plant"),
     "Trials": ("ipms_mj.trials", "Trials"),
@@ -44,7 +44,7 @@ __all__ = ["Config", "ConfigError", "Plant", "Trials", "__version__", "from_dict
 def __getattr__(name: str) -> Any:
     """Import a public name on first use (PEP 562)."""
     if name == "__version__":
-        from ipms_mj.provenance import package_version  # noqa: PLC0415 (lazy by design)
+        from ipms_mj.store.provenance import package_version  # noqa: PLC0415 (lazy by design)
 
         return package_version()
     if name not in _EXPORTS:

@@ -107,7 +107,7 @@ from ipms_mj._native.mjlib import timers_off
 from ipms_mj._native.replay import replay, step_blocks
 from ipms_mj.plants import apparatus, mjcf
 from ipms_mj.plants.base import BLOCK_STEPS
-from ipms_mj.streams import trial_generators
+from ipms_mj.plants.streams import trial_generators
 from ipms_mj.theory import setup, share_moments
 
 PEAK_RSS_TRIALS = 20_000

@@ -31,8 +31,8 @@ import time
 from pathlib import Path
 
 from ipms_mj import config as config_mod
-from ipms_mj import engine, store
-from ipms_mj.runner import Plant
+from ipms_mj import store
+from ipms_mj.runner import Plant, engine
 
 
 def _dir_bytes(path: Path) -> int:
@@ -67,7 +67,8 @@ def bench_store(cfg: config_mod.Config, ntrial: int) -> dict[str, float]:
 
 _PEAK = textwrap.dedent("""
     import json, resource, sys
-    from ipms_mj import engine, store
+    from ipms_mj import store
+    from ipms_mj.runner import engine
     from ipms_mj import config as config_mod
     from ipms_mj.runner import Plant
 

@@ -57,8 +57,9 @@ def _project_module(filename: str) -> str | None:
 def reading_path(batch_args: list[str]) -> list[str]:
     """The project modules called by ``ipms-mj batch <batch_args> --out TMP``, sorted."""
     sys.path.insert(0, str(ROOT))
-    from ipms_mj import cli, engine  # noqa: PLC0415 (after the path is set)
+    from ipms_mj import cli  # noqa: PLC0415 (after the path is set)
     from ipms_mj.cli.batch import batch_parser  # noqa: PLC0415
+    from ipms_mj.runner import engine  # noqa: PLC0415
     from ipms_mj.trials import Trials  # noqa: PLC0415
 
     if _project_module(cli.__file__) is None:

@@ -9,8 +9,8 @@ import pytest
 from conftest import make_config
 
 from ipms_mj import config as config_mod
-from ipms_mj import presets, runner
-from ipms_mj.config import process_cov
+from ipms_mj import runner
+from ipms_mj.config import presets, process_cov
 from ipms_mj.plants import apparatus
 from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.runner import Plant

@@ -9,9 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from ipms_mj import cli, engine, load_trials, open_store, runner
+from ipms_mj import cli, load_trials, open_store, runner
 from ipms_mj import config as config_mod
 from ipms_mj.atomic import atomic_open
+from ipms_mj.runner import engine
 
 # Analysis windows that fit in the 1 s trials: batch checks them before simulating.
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",

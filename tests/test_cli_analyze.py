@@ -8,10 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from ipms_mj import cli, engine, runner
+from ipms_mj import cli, runner
 from ipms_mj import trials as trials_mod
 from ipms_mj.analysis import SCHEMA_KEYS, format_report, summarize
 from ipms_mj.cli.analyze import INPUT_KEY
+from ipms_mj.runner import engine
 
 # 3 s at 200 Hz: long enough for the 0-2 s step fit; windows that fit in it.
 CONFIG = ["--set", "trial.duration_s=3", "trial.control_rate_hz=200",

@@ -14,8 +14,9 @@ import uuid
 import numpy as np
 import pytest
 
-from ipms_mj import cli, entry, provenance
+from ipms_mj import cli, entry
 from ipms_mj.cli import run_output
+from ipms_mj.store import provenance
 
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]

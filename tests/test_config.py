@@ -7,8 +7,8 @@ import pytest
 from conftest import make_config
 
 from ipms_mj import config as config_mod
-from ipms_mj import presets
 from ipms_mj.analysis import AnalysisError, AnalysisSettings
+from ipms_mj.config import presets
 
 BAD = [
     ("consensus.eta=0", "consensus.eta: must be a finite number > 0, got 0.0"),

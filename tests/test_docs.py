@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import ipms_mj
-from ipms_mj import cli, docgen
+from ipms_mj import cli
+from ipms_mj.config import docgen
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -76,7 +77,7 @@ def test_readme_worked_example_runs(tmp_path, monkeypatch, capsys):
 
 def test_config_reference_is_generated():
     assert (ROOT / "docs" / "config.md").read_text() == docgen.config_reference(), (
-        "docs/config.md is stale: run python -m ipms_mj.docgen")
+        "docs/config.md is stale: run python -m ipms_mj.config.docgen")
 
 
 def test_every_config_field_has_a_doc():

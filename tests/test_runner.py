@@ -7,9 +7,10 @@ import pytest
 from conftest import make_config
 from numpy.testing import assert_allclose
 
-from ipms_mj import runner, shares
+from controllers import shares
+from ipms_mj import runner
 from ipms_mj.config import process_cov
-from ipms_mj.streams import Noise, trial_generators
+from ipms_mj.plants.streams import Noise, trial_generators
 from ipms_mj.trials import AGENT_SIGNALS
 
 

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from ipms_mj import cli, engine, load_trials, open_store, runner, store
-from ipms_mj.runner import Plant
+from ipms_mj import cli, load_trials, open_store, runner, store
+from ipms_mj.runner import Plant, engine
 from ipms_mj.store import budget
 from ipms_mj.store.zarrstore import TrialStore
 from tests.conftest import make_config

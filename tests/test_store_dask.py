@@ -10,9 +10,9 @@ import signal
 import numpy as np
 import pytest
 
-from ipms_mj import cli, engine, load_trials, runner, store
+from ipms_mj import cli, load_trials, runner, store
 from ipms_mj import compare as compare_mod
-from ipms_mj.runner import Plant
+from ipms_mj.runner import Plant, engine
 from ipms_mj.store.zarrstore import TrialStore
 from tests.test_store import ARGS, CFG, assert_same_trials
 

@@ -66,7 +66,8 @@ def test_a_killed_batch_resumes_to_the_same_trials(tmp_path):
 
 PEAK = textwrap.dedent("""
     import json, resource, sys
-    from ipms_mj import engine, store
+    from ipms_mj import store
+    from ipms_mj.runner import engine
     from ipms_mj import config as config_mod
     from ipms_mj.runner import Plant
 

@@ -8,8 +8,8 @@ from conftest import make_config
 from numpy.testing import assert_allclose
 
 from controllers import graphs
-from ipms_mj import presets, runner
-from ipms_mj.config import law_params
+from ipms_mj import runner
+from ipms_mj.config import law_params, presets
 
 
 def _noise_free(duration_s: float, rate_hz: float, *extra: str, preset=None):

@@ -10,7 +10,7 @@ import pytest
 
 from ipms_mj._native import noise as native_noise
 from ipms_mj._native import ziggurat
-from ipms_mj.streams import Noise, trial_generators
+from ipms_mj.plants.streams import Noise, trial_generators
 
 
 @numba.njit

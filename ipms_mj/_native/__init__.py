@@ -10,5 +10,5 @@
 - `replay`: the closed loop's call pattern, and replaying a table of controls (the bench's).
 - `jitcache`: the one build check of cached compiled code that inlines other modules.
 
-Nothing outside `ipms_mj.plants`, `ipms_mj.streams` and the bench imports from here.
+Nothing outside `ipms_mj.plants`, `ipms_mj.plants.streams` and the bench imports from here.
 """

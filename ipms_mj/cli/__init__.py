@@ -27,7 +27,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ipms_mj import analysis, engine, provenance
+from controllers.shares import SharesError
+from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.cli import analyze, batch, compare_sweep_reproduce, export, fit, plot, simulate
@@ -45,7 +46,8 @@ from ipms_mj.cli.common import (
     resolve_config,
 )
 from ipms_mj.entry import stopped
-from ipms_mj.shares import SharesError
+from ipms_mj.runner import engine
+from ipms_mj.store import provenance
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_RUN_STOPPED",
            "EXIT_TERMINATED", "EXIT_TRIALS_FAILED",

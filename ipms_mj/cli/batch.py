@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ipms_mj import config as config_mod
-from ipms_mj import engine, store
+from ipms_mj import store
 from ipms_mj.analysis.batch import summarize_trial_chunks, summarize_trials
 from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
@@ -28,6 +28,7 @@ from ipms_mj.cli.common import (
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
 from ipms_mj.cli.run_output import exit_status, run_progress, write_run_json, write_summary
+from ipms_mj.runner import engine
 
 
 def batch_parser(sub: argparse._SubParsersAction) -> None:

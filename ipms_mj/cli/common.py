@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ipms_mj import config as config_mod
-from ipms_mj import presets
+from ipms_mj.config import presets
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
 from ipms_mj.plants import mjcf
 from ipms_mj.plants.params import Condition

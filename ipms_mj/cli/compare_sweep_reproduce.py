@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from ipms_mj import compare as compare_mod
 from ipms_mj import config as config_mod
-from ipms_mj import engine, store
+from ipms_mj import store
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
@@ -29,6 +29,7 @@ from ipms_mj.cli.common import (
 )
 from ipms_mj.cli.live import live_args, live_view, serve_live
 from ipms_mj.plants import mjcf
+from ipms_mj.runner import engine
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView

@@ -1,4 +1,4 @@
-"""``ipms-mj plot``: a PNG of a run's batch (`ipms_mj.figures_batch.plot_batch`)."""
+"""``ipms-mj plot``: a PNG of a run's batch (`ipms_mj.figures.batch.plot_batch`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 from ipms_mj import config as config_mod
 from ipms_mj.cli.common import InputError, positive_int
 from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
-from ipms_mj.figures_batch import BATCH_SIZE_PX, plot_batch
+from ipms_mj.figures.batch import BATCH_SIZE_PX, plot_batch
 
 PLOT_NAME = "batch.png"
 """Default file name of the figure, in the run directory."""

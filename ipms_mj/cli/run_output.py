@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ipms_mj import analysis, presets, provenance
+from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.analysis.batch import FAILED_KEY
 from ipms_mj.atomic import write_json
@@ -29,7 +29,9 @@ from ipms_mj.cli.common import (
     ProgressBar,
     prepare_out,
 )
+from ipms_mj.config import presets
 from ipms_mj.runner import Plant
+from ipms_mj.store import provenance
 
 RUN_FILES = (
     "trials.npz", "trials.zarr", "run.json", "summary.json", "recording.rrd",  # simulate, batch

@@ -14,8 +14,8 @@ from ipms_mj.atomic import write_json, write_text
 from ipms_mj.compare.between import BetweenPlants
 from ipms_mj.compare.checks import check_config
 from ipms_mj.config import Config
-from ipms_mj.engine import run_trials
 from ipms_mj.runner import Plant, Progress
+from ipms_mj.runner.engine import run_trials
 from ipms_mj.trials import Trials
 
 if TYPE_CHECKING:

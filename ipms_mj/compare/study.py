@@ -12,9 +12,9 @@ from ipms_mj.compare.comparison import PLANTS, compare_units
 from ipms_mj.compare.paper_entries import Predictions, paper_entries
 from ipms_mj.compare.side_by_side import side_by_side_markdown
 from ipms_mj.config import Config, ConfigError
-from ipms_mj.engine import run_trials
 from ipms_mj.plants.params import Condition
 from ipms_mj.runner import Progress
+from ipms_mj.runner.engine import run_trials
 
 if TYPE_CHECKING:
     from distributed import Client

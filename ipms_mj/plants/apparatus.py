@@ -48,7 +48,7 @@ from ipms_mj.config import Config, ConfigError, law_params
 from ipms_mj.plants import base, mjcf
 from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.plants.params import FINGER_NAMES, ApparatusParams
-from ipms_mj.streams import Noise
+from ipms_mj.plants.streams import Noise
 
 CONTACT_EPS_N = 1e-9
 """A pad force at or below this counts as no contact (N)."""

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from ipms_mj.config import Config
-from ipms_mj.streams import Noise
+from ipms_mj.plants.streams import Noise
 
 BLOCK_STEPS = 128
 """Control steps a plant simulates per block: one compiled call (the ideal
@@ -104,7 +104,7 @@ class PlantProtocol(Protocol):
 
         Args:
           shares: (ntrial, N) sharing ratios, each row summing to 1.
-          noise: the trials' noise (`ipms_mj.streams.Noise`), from step 0.
+          noise: the trials' noise (`ipms_mj.plants.streams.Noise`), from step 0.
           progress: called with the number of control steps just completed
             (of every trial of the chunk).
           out: the arrays to fill, as `empty(ntrial)` would make them (e.g.

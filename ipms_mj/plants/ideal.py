@@ -15,7 +15,7 @@ from controllers.law import LawParams, TeamController
 from ipms_mj.config import Config, law_params
 from ipms_mj.plants import base
 from ipms_mj.plants.base import BLOCK_STEPS
-from ipms_mj.streams import Noise
+from ipms_mj.plants.streams import Noise
 
 _CHECKED = ("force", "rate", "measured", "estimate", "estimate_rate", "u")
 """The arrays whose first non-finite sample dates a trial's failure."""

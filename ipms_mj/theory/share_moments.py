@@ -1,4 +1,4 @@
-"""Moments of the share sampler (`ipms_mj.shares`) from a large fixed-seed sample.
+"""Moments of the share sampler (`controllers.shares`) from a large fixed-seed sample.
 
 The sampler draws N(1/N, C_m), keeps draws inside [0, 1]^N and normalises
 them to sum 1; the normalised truncated normal has no closed-form moments.
@@ -16,7 +16,7 @@ import functools
 
 import numpy as np
 
-from ipms_mj import shares as shares_mod
+from controllers import shares as shares_mod
 from ipms_mj.config import Config
 
 SAMPLE_SIZE = 1 << 18

@@ -1,7 +1,7 @@
 """Batches of trials: per-trial shares and noise streams, chunk after chunk, one result.
 
 Trial k of a run seeded S draws its shares and noise from its own stream
-(`ipms_mj.streams`), and every operation of the plants acts row by row, so
+(`ipms_mj.plants.streams`), and every operation of the plants acts row by row, so
 trial k is bit-identical whether it runs alone, in any chunk, or among 500.
 The runner builds the plant from the Config (`PLANTS`), hands it chunk after
 chunk of trials (`ipms_mj.plants.base.PlantProtocol`) and turns each chunk's
@@ -16,10 +16,10 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from ipms_mj import shares as shares_mod
+from controllers import shares as shares_mod
 from ipms_mj.config import Config, law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
-from ipms_mj.streams import Noise, trial_generators
+from ipms_mj.plants.streams import Noise, trial_generators
 from ipms_mj.trials import Trials
 
 

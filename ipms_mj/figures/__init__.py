@@ -1,6 +1,6 @@
 """PNG figures of a plant comparison and of a sweep: the only module that imports matplotlib.
 
-`ipms_mj.figures_batch` (``ipms-mj plot``) draws through its `_mosaic` and
+`ipms_mj.figures.batch` (``ipms-mj plot``) draws through its `_mosaic` and
 `_save` helpers, so it needs no matplotlib import of its own.
 
 Headless: the Agg backend is selected on import. Every function draws one

@@ -4,9 +4,10 @@ Every number that model.md leaves open is a field of a frozen, self-checking
 section, documented where it is defined: the law's (task, consensus, noise,
 estimation) in `controllers.settings`, the analyses' in
 `ipms_mj.analysis.settings`, the apparatus's in `ipms_mj.plants.params`, the
-shares' in `ipms_mj.shares`, and here the run's own (trial, agents, recording). This module composes
-them (`_SECTIONS`, `Config`), checks what spans sections, reads and writes TOML
-and parses ``--set``. Dotted keys (``consensus.eta``) name ``section.field``;
+shares' in `controllers.shares`, and here the run's own (trial, agents,
+recording). This module composes them (`_SECTIONS`, `Config`), checks what
+spans sections, reads and writes TOML and parses ``--set``. Dotted keys
+(``consensus.eta``) name ``section.field``;
 they are what ``ipms-mj config show`` prints and what ``--set`` accepts. A bad
 value raises `ConfigError` (`controllers.checks`) with one line naming the
 key, the allowed range and the value.
@@ -39,9 +40,9 @@ from controllers.settings import (
     NoiseConfig,
     TaskConfig,
 )
+from controllers.shares import PAPER_SHARE_COVARIANCE, SharesConfig
 from ipms_mj.analysis.settings import AnalysisConfig
 from ipms_mj.plants.params import ApparatusParams
-from ipms_mj.shares import PAPER_SHARE_COVARIANCE, SharesConfig
 
 __all__ = [
     "AgentsConfig", "AnalysisConfig", "ApparatusParams", "Config", "ConfigError",
