@@ -25,6 +25,10 @@ contribution is a compiled function is not counted unless Python code of it
 runs. Usage::
 
     python scripts/reading_path.py [--plant ideal|apparatus] [--format zarr|npz] [--list]
+
+A leaf (marked by --list) is a called module that calls no other project
+module on the way: a reader learns what it does from the call's name and
+arguments, or opens it last.
 """
 
 from __future__ import annotations
@@ -54,8 +58,11 @@ def _project_module(filename: str) -> str | None:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def reading_path(batch_args: list[str]) -> list[str]:
-    """The project modules called by ``ipms-mj batch <batch_args> --out TMP``, sorted."""
+def reading_path(batch_args: list[str]) -> tuple[list[str], set[tuple[str, str]]]:
+    """The project modules called by ``ipms-mj batch <batch_args> --out TMP``, sorted.
+
+    Also returns the (caller, callee) pairs of distinct project modules seen.
+    """
     sys.path.insert(0, str(ROOT))
     from ipms_mj import cli  # noqa: PLC0415 (after the path is set)
     from ipms_mj.cli.batch import batch_parser  # noqa: PLC0415
@@ -67,6 +74,7 @@ def reading_path(batch_args: list[str]) -> list[str]:
     stops = {engine.run_to_store.__code__, Trials.save.__code__}
     registrar, kept = cli.build_parser.__code__, batch_parser.__code__
     seen: set[str] = set()
+    edges: set[tuple[str, str]] = set()
     state = {"on": True}
     skipped = threading.local()  # per thread: depth inside a module body or a skipped call
 
@@ -84,6 +92,9 @@ def reading_path(batch_args: list[str]) -> list[str]:
             module = _project_module(code.co_filename)
             if module is not None:
                 seen.add(module)
+                caller = frame.f_back and _project_module(frame.f_back.f_code.co_filename)
+                if caller and caller != module:
+                    edges.add((caller, module))
 
     with tempfile.TemporaryDirectory() as tmp:
         argv = ["batch", *batch_args, "--out", str(Path(tmp) / "run")]
@@ -102,7 +113,7 @@ def reading_path(batch_args: list[str]) -> list[str]:
         raise SystemExit(f"ipms-mj {' '.join(argv)}: exit status {status}")
     if state["on"]:
         raise SystemExit("the trials were never stored (no call of run_to_store or save)")
-    return sorted(seen)
+    return sorted(seen), edges
 
 
 def main() -> None:
@@ -112,13 +123,15 @@ def main() -> None:
     parser.add_argument("--format", choices=("zarr", "npz"), default="zarr")
     parser.add_argument("--list", action="store_true", help="print the modules too")
     args = parser.parse_args()
-    modules = reading_path(["--trials", "4", "--chunk", "2", "--set", "trial.duration_s=0.5",
+    modules, edges = reading_path(["--trials", "4", "--chunk", "2", "--set", "trial.duration_s=0.5",
                             "analysis.steady_s=[0.3,0.5]", "analysis.transient_s=[0.1,0.3]",
                             "--plant", args.plant, "--format", args.format])
+    callers = {caller for caller, _ in edges}
     if args.list:
-        print("\n".join(modules))
+        print("\n".join(f"{m}{'' if m in callers else '  (leaf)'}" for m in modules))
     print(f"{len(modules)} project modules called from the CLI to the stored trials "
-          f"(batch --plant {args.plant} --format {args.format})")
+          f"(batch --plant {args.plant} --format {args.format}); "
+          f"{len(callers & set(modules))} of them call on into another (the rest are leaves)")
 
 
 if __name__ == "__main__":
