@@ -20,62 +20,101 @@ import numpy as np
 
 
 @numba.njit(cache=True, inline="always")
-def update_and_command_trial(t, measured, prior, gain0, gain1, matrix, bias, offset_k, post, u,  # noqa: PLR0917 (compiled: positional)
-                             a_task, u_perp):
-    """`update_and_command` of trial t alone (the arrays as there; allocates nothing)."""
-    n = measured.shape[1]
+def update_and_command_trial(row, measured, prior, gain0, gain1, matrix, bias, offset_k,  # noqa: PLR0913, PLR0917 (compiled: positional)
+                             spread, tasks, post, u, a_task, u_perp):
+    """`update_and_command` of trial row `row` alone (the arrays as there; allocates nothing).
+
+    `tasks` (k,) is scratch for the task variables' commands a_r.
+    """
+    n, k = measured.shape[1], offset_k.shape[0]
     for i in range(n):
-        innovation = measured[t, i] - prior[0, t, i]
-        post[0, t, i] = prior[0, t, i] + gain0 * innovation
-        post[1, t, i] = prior[1, t, i] + gain1 * innovation
-    task = offset_k
-    for j in range(n):
-        task += matrix[0, j, n] * post[0, t, j] + matrix[1, j, n] * post[1, t, j]
-    a_task[t] = task
-    for i in range(n):
-        inter = bias[t, i]
+        innovation = measured[row, i] - prior[0, row, i]
+        post[0, row, i] = prior[0, row, i] + gain0 * innovation
+        post[1, row, i] = prior[1, row, i] + gain1 * innovation
+    for r in range(k):
+        task = offset_k[r]
         for j in range(n):
-            inter += matrix[0, j, i] * post[0, t, j] + matrix[1, j, i] * post[1, t, j]
-        u_perp[t, i] = inter
-        u[t, i] = task + inter
+            task += matrix[0, j, n + r] * post[0, row, j] + matrix[1, j, n + r] * post[1, row, j]
+        tasks[r] = task
+    a_task[row] = tasks[0]
+    for i in range(n):
+        inter = bias[row, i]
+        for j in range(n):
+            inter += matrix[0, j, i] * post[0, row, j] + matrix[1, j, i] * post[1, row, j]
+        u_perp[row, i] = inter
+        spread_task = spread[i, 0] * tasks[0]  # J = 1^T: spread 1, so exactly a_task
+        for r in range(1, k):
+            spread_task += spread[i, r] * tasks[r]
+        u[row, i] = spread_task + inter
 
 
 @numba.njit(cache=True)
-def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, post, u,  # noqa: PLR0917 (compiled: positional)
+def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, spread, post, u,  # noqa: PLR0913, PLR0917 (compiled: positional)
                        a_task, u_perp):
-    """Kalman update, then the commands, for every trial and agent.
+    """Kalman update, then the commands, for every trial and agent (k task variables).
 
         zhat+ = zhat- + K (m - yhat-)
-        u_perp = bias + [yhat, ydothat] . matrix[:, :, :N]   (the Laplacian part)
-        a_task = offset_k + [yhat, ydothat] . matrix[:, :, N] (the task-level law)
-        u = a_task 1 + u_perp
+        u_cons = bias + [yhat, ydothat] . matrix[:, :, :N]     (consensus, in null(J))
+        a_r = offset_k + [yhat, ydothat] . matrix[:, :, N:]    (task variables' commands)
+        u = spread a_r + u_cons                                 (u_task = spread a_r, range(J^T))
 
     Args:
       measured: (ntrial, N) measured forces, N.
       prior: (2, ntrial, N) prior estimates.
       gain0: Kalman gain on force.
       gain1: Kalman gain on rate, 1/s.
-      matrix: (2, N, N + 1) `LawParams.command_matrix`.
-      bias: (ntrial, N) (1/N) y_t L s, N/s^2.
-      offset_k: the task-level law's offset at this step, N/s^2.
+      matrix: (2, N, N + k) `LawParams.command_matrix`.
+      bias: (ntrial, N) the consensus's share bias, N/s^2.
+      offset_k: (k,) the task variables' offsets at this step (`LawParams.offsets`).
+      spread: (N, k) `LawParams.spread`.
       post: (2, ntrial, N) out: posterior estimates.
       u: (ntrial, N) out: commands, N/s^2.
-      a_task: (ntrial,) out: task-level commands, N/s^2.
-      u_perp: (ntrial, N) out: inter-agent commands, N/s^2.
+      a_task: (ntrial,) out: the first task variable's command (for a total row
+        the average's, N/s^2).
+      u_perp: (ntrial, N) out: consensus commands u_cons, N/s^2.
     """
-    for t in range(measured.shape[0]):
-        update_and_command_trial(t, measured, prior, gain0, gain1, matrix, bias, offset_k, post,
-                                 u, a_task, u_perp)
+    tasks = np.empty(offset_k.shape[0])
+    for row in range(measured.shape[0]):
+        update_and_command_trial(row, measured, prior, gain0, gain1, matrix, bias, offset_k,
+                                 spread, tasks, post, u, a_task, u_perp)
 
 
 @numba.njit(cache=True, inline="always")
-def propagate_trial(t, z_in, u, dt_s, z_out):
-    """`propagate` of trial t alone (the arrays as there; allocates nothing)."""
+def beam_target_trial(beam, angle_rad, rate_rad_s, desired, offset_k):
+    """The moment's target from the beam (a PD on its measured angle), and its offset.
+
+    target = -(kp angle + kd rate) (N m: a moment tilting the beam back); the
+    moment's desired state zd follows it as the desired response does a
+    step target (exact ZOH: zd <- Phi zd + Gamma target), and its offset is
+    gamma_d target + (1/2) B^T P_c zd, the task law's at this target.
+
+    Args:
+      beam: (12,) `controllers.beam.BeamFeedback.packed`.
+      angle_rad: measured beam angle, rad.
+      rate_rad_s: measured beam rate, rad/s.
+      desired: (2,) the moment's desired [moment (N m), rate (N m/s)], in and out.
+      offset_k: (k,) this step's offsets; entry beam[0] is written.
+
+    Returns:
+      The target, N m.
+    """
+    target = -(beam[1] * angle_rad + beam[2] * rate_rad_s)
+    row = int(beam[0])
+    offset_k[row] = beam[9] * target + (beam[10] * desired[0] + beam[11] * desired[1])
+    zd0, zd1 = desired[0], desired[1]
+    desired[0] = beam[3] * zd0 + beam[4] * zd1 + beam[7] * target
+    desired[1] = beam[5] * zd0 + beam[6] * zd1 + beam[8] * target
+    return target
+
+
+@numba.njit(cache=True, inline="always")
+def propagate_trial(row, z_in, u, dt_s, z_out):
+    """`propagate` of trial row `row` alone (the arrays as there; allocates nothing)."""
     half_dt2 = 0.5 * dt_s * dt_s
     for i in range(u.shape[1]):
-        force, rate = z_in[0, t, i], z_in[1, t, i]
-        z_out[0, t, i] = force + dt_s * rate + half_dt2 * u[t, i]
-        z_out[1, t, i] = rate + dt_s * u[t, i]
+        force, rate = z_in[0, row, i], z_in[1, row, i]
+        z_out[0, row, i] = force + dt_s * rate + half_dt2 * u[row, i]
+        z_out[1, row, i] = rate + dt_s * u[row, i]
 
 
 @numba.njit(cache=True)
@@ -88,13 +127,13 @@ def propagate(z_in, u, dt_s, z_out):
       dt_s: step, s.
       z_out: (2, ntrial, N) out (may be z_in).
     """
-    for t in range(u.shape[0]):
-        propagate_trial(t, z_in, u, dt_s, z_out)
+    for row in range(u.shape[0]):
+        propagate_trial(row, z_in, u, dt_s, z_out)
 
 
 @numba.njit(cache=True)
-def ideal_steps(start, gains, offset, matrix, bias, dt_s, noise, state, prior, force, rate,  # noqa: PLR0913, PLR0917 (compiled: positional)
-                measured, estimate, estimate_rate, u, a_task, u_perp):
+def ideal_steps(start, gains, offset, matrix, bias, spread, dt_s, noise, state, prior, force,  # noqa: PLR0913, PLR0917 (compiled: positional)
+                rate, measured, estimate, estimate_rate, u, a_task, u_perp):
     """Steps start .. start + B - 1 of the ideal plant's closed loop, trial after trial.
 
     Per step: record the true state, measure, update and command
@@ -107,9 +146,10 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, noise, state, prior, f
     Args:
       start: first step.
       gains: (nstep, 2) Kalman gains.
-      offset: (nstep,) task-level offsets, N/s^2.
-      matrix: (2, N, N + 1) command matrix.
+      offset: (nstep, k) the task variables' offsets (`LawParams.offsets`).
+      matrix: (2, N, N + k) command matrix.
       bias: (ntrial, N) share bias, N/s^2.
+      spread: (N, k) `LawParams.spread`.
       dt_s: control period, s.
       noise: (ntrial, B, 3, N) noise of these steps: process noise on force (N)
         and rate (N/s), measurement noise (N).
@@ -121,29 +161,30 @@ def ideal_steps(start, gains, offset, matrix, bias, dt_s, noise, state, prior, f
       estimate: (ntrial, nstep, N) out: posterior force estimate, N.
       estimate_rate: (ntrial, nstep, N) out: posterior rate estimate, N/s.
       u: (ntrial, nstep, N) out: commands, N/s^2.
-      a_task: (ntrial, nstep) out: task-level commands, N/s^2.
-      u_perp: (ntrial, nstep, N) out: inter-agent commands, N/s^2.
+      a_task: (ntrial, nstep) out: first task variable's commands, N/s^2.
+      u_perp: (ntrial, nstep, N) out: consensus commands, N/s^2.
     """
     ntrial, n = state.shape[1], state.shape[2]
+    tasks = np.empty(offset.shape[1])
     z, pri, post = np.empty((2, 1, n)), np.empty((2, 1, n)), np.empty((2, 1, n))
     meas, cmd, perp, task = np.empty((1, n)), np.empty((1, n)), np.empty((1, n)), np.empty(1)
-    for t in range(ntrial):
-        bias_t = bias[t:t + 1]
-        z[:, 0], pri[:, 0] = state[:, t], prior[:, t]
+    for row in range(ntrial):
+        bias_row = bias[row:row + 1]
+        z[:, 0], pri[:, 0] = state[:, row], prior[:, row]
         for j in range(noise.shape[1]):
             k = start + j
             for i in range(n):
-                force[t, k, i], rate[t, k, i] = z[0, 0, i], z[1, 0, i]
-                meas[0, i] = z[0, 0, i] + noise[t, j, 2, i]
-                measured[t, k, i] = meas[0, i]
-            update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_t,
-                                     offset[k], post, cmd, task, perp)
+                force[row, k, i], rate[row, k, i] = z[0, 0, i], z[1, 0, i]
+                meas[0, i] = z[0, 0, i] + noise[row, j, 2, i]
+                measured[row, k, i] = meas[0, i]
+            update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_row,
+                                     offset[k], spread, tasks, post, cmd, task, perp)
             propagate_trial(0, post, cmd, dt_s, pri)
             propagate_trial(0, z, cmd, dt_s, z)
             for i in range(n):
-                z[0, 0, i] += noise[t, j, 0, i]
-                z[1, 0, i] += noise[t, j, 1, i]
-                estimate[t, k, i], estimate_rate[t, k, i] = post[0, 0, i], post[1, 0, i]
-                u[t, k, i], u_perp[t, k, i] = cmd[0, i], perp[0, i]
-            a_task[t, k] = task[0]
-        state[:, t], prior[:, t] = z[:, 0], pri[:, 0]
+                z[0, 0, i] += noise[row, j, 0, i]
+                z[1, 0, i] += noise[row, j, 1, i]
+                estimate[row, k, i], estimate_rate[row, k, i] = post[0, 0, i], post[1, 0, i]
+                u[row, k, i], u_perp[row, k, i] = cmd[0, i], perp[0, i]
+            a_task[row, k] = task[0]
+        state[:, row], prior[:, row] = z[:, 0], pri[:, 0]

@@ -44,6 +44,19 @@ def riccati_residual(p_c: np.ndarray, alpha_d: np.ndarray, q_task: np.ndarray) -
     return p_c @ a + a.T @ p_c - p_c @ B_C @ B_C.T @ p_c + q_task
 
 
+def desired_step(a_d: np.ndarray, b_d: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact step zd <- Phi zd + Gamma y_t of dzd/dt = A_d zd + B_d y_t, y_t held over dt.
+
+    Returns:
+      Phi (2, 2) and Gamma (2,) per unit target (matrix exponential of the
+      augmented system [zd, y_t]).
+    """
+    aug = np.zeros((3, 3))
+    aug[:2, :2], aug[:2, 2] = a_d, b_d
+    step = scipy.linalg.expm(aug * dt_s)
+    return step[:2, :2], step[:2, 2]
+
+
 def desired_response(
     a_d: np.ndarray, b_d: np.ndarray, target_force_n: float, dt_s: float, nstep: int
 ) -> np.ndarray:
@@ -55,10 +68,8 @@ def desired_response(
     Returns:
       (nstep, 2) desired [force (N), rate (N/s)] at t = k dt.
     """
-    aug = np.zeros((3, 3))
-    aug[:2, :2], aug[:2, 2] = a_d, b_d
-    step = scipy.linalg.expm(aug * dt_s)
-    phi, gamma = step[:2, :2], step[:2, 2] * target_force_n
+    phi, gamma = desired_step(a_d, b_d, dt_s)
+    gamma = gamma * target_force_n
     out = np.zeros((nstep, 2))
     for k in range(1, nstep):
         out[k] = phi @ out[k - 1] + gamma

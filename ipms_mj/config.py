@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import graphs, task_space
+from controllers import feasible, graphs, task_space
 from ipms_mj.analysis.errors import AnalysisError
 from ipms_mj.analysis.rmse import TeamOutput
 from ipms_mj.analysis.settings import AnalysisSettings
@@ -191,6 +191,31 @@ class TaskConfig:
         fulcrum, J = [1_N^T; l^T], lever arms l = apparatus.pad_positions_m,
         4 agents), or the path of a file holding a (k, N) matrix of full row
         rank k < N (.npy, or text with comma or blank separated columns).
+      targets: targets r_t of the task variables r = J y, one per row of J in
+        its units (N for a force row, N m for a moment row); empty: every
+        agent at y_t, J (y_t 1_N) (the total N y_t), but the moment of
+        "force_moment" at 0. A total-force row c 1^T must have c N y_t (set
+        the total with target_force_n). Shares must be able to meet them
+        (`controllers.feasible`).
+      moment_bandwidth_ratio: how tightly the moment (every task variable
+        after the first) is held relative to the total: its desired response
+        is the total's run this many times faster (natural frequency times
+        the ratio, same damping and DC gain). 1: the same response.
+      beam_feedback: with "force_moment" on the apparatus in MOVING, the
+        agents see the beam: the moment's target is -(kp angle + kd rate) of
+        the measured beam (`controllers.beam`); false, or any other plant,
+        condition or Jacobian: the moment is held at its target from the
+        forces alone.
+      beam_kp_n_m_per_rad: kp of that PD, N m/rad. Default I omega_b^2 with
+        I = 0.020 kg m^2 (beam 0.0150 plus 4 fingers of 0.02 kg at 0.25 m)
+        and omega_b = sqrt(82)/5 = 1.81 rad/s, a factor 5 below the moment
+        loop's natural frequency (`controllers.beam`).
+      beam_kd_n_m_s_per_rad: kd of that PD, N m s/rad: 2 zeta_b omega_b I
+        with zeta_b = 0.7.
+      beam_angle_noise_rad: SD of the measured beam angle's noise, per
+        sample at the control rate, rad (a guess: 0.3 degrees).
+      beam_rate_noise_rad_s: SD of the measured beam rate's noise, per
+        sample, rad/s (a guess).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -202,9 +227,21 @@ class TaskConfig:
     omega_n_rad_s: float = 9.32
     q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
     jacobian: str = task_space.TOTAL
+    targets: tuple[float, ...] = ()
+    moment_bandwidth_ratio: float = 1.0
+    beam_feedback: bool = True
+    beam_kp_n_m_per_rad: float = 0.0657
+    beam_kd_n_m_s_per_rad: float = 0.0508
+    beam_angle_noise_rad: float = 0.005
+    beam_rate_noise_rad_s: float = 0.05
 
     def __post_init__(self):
         s = self.SECTION
+        bad = task_space.settings_defect(**{f: getattr(self, f) for f in (
+            "moment_bandwidth_ratio", "beam_kp_n_m_per_rad", "beam_kd_n_m_s_per_rad",
+            "beam_angle_noise_rad", "beam_rate_noise_rad_s")})
+        if bad:
+            _fail(s, *bad, getattr(self, bad[0]))
         if self.jacobian not in task_space.NAMED and not Path(self.jacobian).is_file():
             _fail(s, "jacobian", f"{' or '.join(map(repr, task_space.NAMED))} or an existing "
                   "file holding a (k, N) matrix", self.jacobian)
@@ -499,6 +536,12 @@ class Config:
         problem = task_space.defect(self.task_jacobian(), n)
         if problem:
             _fail("task", "jacobian", problem, self.task.jacobian)
+        bad = feasible.defect(self.task_jacobian(), self.task_targets(), self.task.target_force_n,
+                              np.array(self.shares.fixed), SHARE_SUM_TOLERANCE)
+        if bad:
+            key = bad[0] if "." in bad[0] else f"task.{bad[0]}"
+            got = self.shares.fixed if key == "shares.fixed" else self.task.targets
+            raise ConfigError(f"{key}: must be {bad[1]}, got {list(got)!r}")
 
     @property
     def nagent(self) -> int:
@@ -513,6 +556,19 @@ class Config:
         if name == task_space.FORCE_MOMENT:
             return task_space.force_moment(np.array(self.apparatus.pad_positions_m))
         return _read_matrix(Path(name))
+
+    def task_targets(self) -> np.ndarray:
+        """(k,) targets r_t of the task variables (`task.targets`, or their default)."""
+        if self.task.targets:
+            return np.array(self.task.targets, dtype=float)
+        return task_space.default_targets(self.task_jacobian(), self.task.jacobian,
+                                          self.task.target_force_n)
+
+    def share_constraints(self) -> feasible.ShareConstraints | None:
+        """The shares consistent with the task targets; None for J = 1^T (any s summing to 1)."""
+        cons = feasible.constraints(self.task_jacobian(), self.task_targets(),
+                                    self.task.target_force_n)
+        return None if cons is None or cons.only_sum else cons
 
     def adjacency(self) -> np.ndarray:
         """(N, N) adjacency matrix of the interaction graph."""

@@ -17,9 +17,9 @@ import numpy as np
 
 from ipms_mj import shares as shares_mod
 from ipms_mj.config import Config
-from ipms_mj.laws import law_params, process_cov
+from ipms_mj.laws import beam_feedback, law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
-from ipms_mj.streams import Noise, trial_generators
+from ipms_mj.streams import Noise, beam_generator, trial_generators
 from ipms_mj.trials import Trials
 
 
@@ -39,16 +39,21 @@ def trial_inputs(config: Config, seed: int, trial_ids: Sequence[int]) -> tuple[n
     """Shares (ntrial, N) and noise source of the given trials of a run seeded `seed`."""
     n = config.nagent
     gens = [trial_generators(seed, k) for k in trial_ids]
+    feasible = config.share_constraints()
     if config.shares.fixed:
-        shares = shares_mod.fixed(config.shares.fixed, len(trial_ids))
+        shares = shares_mod.fixed(config.shares.fixed, len(trial_ids), feasible)
     else:
         cov = np.array(config.shares.covariance)
-        shares = np.stack([shares_mod.sample(g, cov, max_draws=config.shares.max_draws)
-                           for g, _ in gens])
+        shares = np.stack([shares_mod.sample(g, cov, max_draws=config.shares.max_draws,
+                                             feasible=feasible) for g, _ in gens])
     if not config.noise.enabled:
         return shares, Noise.zeros(len(trial_ids), n)
+    beam = None
+    if beam_feedback(config):
+        beam = ([beam_generator(seed, k) for k in trial_ids],
+                (config.task.beam_angle_noise_rad, config.task.beam_rate_noise_rad_s))
     return shares, Noise([g for _, g in gens], n, process_cov(config),
-                         config.noise.measurement_var)
+                         config.noise.measurement_var, beam=beam)
 
 
 def run(
@@ -162,8 +167,9 @@ def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chu
     arrays, law = chunk.arrays, law_params(config)
     ntrial, nstep = arrays["a_task"].shape
     signals = {name: arrays[name] for name in ("force", "rate", "measured", "estimate", "u")}
-    signals["u_par"] = np.broadcast_to(arrays["a_task"][:, :, None],
-                                       (ntrial, nstep, config.nagent))
+    signals["u_par"] = (np.broadcast_to(arrays["a_task"][:, :, None],
+                                        (ntrial, nstep, config.nagent)) if law.ntask == 1
+                        else arrays["u"] - arrays["u_perp"])  # u_task = J^+ a_r
     signals["u_perp"] = arrays["u_perp"]
     extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON}
     extra["estimate_rate"] = arrays["estimate_rate"]

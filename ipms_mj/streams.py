@@ -1,8 +1,10 @@
 """Per-trial random streams: trial k's draws do not depend on the batch it runs in.
 
 Trial k of a run with seed S uses ``SeedSequence(S, spawn_key=(k,))``, the
-k-th child of ``SeedSequence(S)``; its two children feed the shares and the
-noise, so that fixing the shares does not change the noise. Each trial's noise
+k-th child of ``SeedSequence(S)``; its first two children feed the shares and
+the noise, so that fixing the shares does not change the noise; a third feeds
+the noise of the measured beam (`beam_generator`, apparatus with beam
+feedback only), so that it changes neither. Each trial's noise
 generator yields, step after step, three unit normals per agent: process
 noise on [force, rate], then measurement noise (layout (nstep, 3, N)). Drawn
 in blocks, the stream is the same as drawn at once.
@@ -29,6 +31,14 @@ def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.ran
     return np.random.default_rng(shares_seq), np.random.default_rng(noise_seq)
 
 
+def beam_generator(seed: int, trial: int) -> np.random.Generator:
+    """The beam-noise generator of trial `trial`: its stream's third child.
+
+    It draws two unit normals per sample: the measured angle's, then the rate's.
+    """
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(trial,)).spawn(3)[2])
+
+
 class Noise:
     """The noise of a batch of trials, drawn and scaled block by block, in time order.
 
@@ -43,6 +53,7 @@ class Noise:
         measurement_var: float,
         *,
         ntrial: int | None = None,
+        beam: tuple[list[np.random.Generator], tuple[float, float]] | None = None,
     ):
         """Set up the noise of len(generators) trials; generators None: no noise.
 
@@ -52,6 +63,8 @@ class Noise:
           q_d: (2, 2) per-step process covariance Q_d.
           measurement_var: R, N^2.
           ntrial: number of trials when generators is None.
+          beam: each trial's beam-noise generator and the (angle rad, rate rad/s)
+            noise SDs of the measured beam, or None (no beam feedback).
         """
         self._generators = generators
         self.ntrial = len(generators) if generators is not None else int(ntrial)
@@ -63,6 +76,13 @@ class Noise:
         self._block: np.ndarray | None = None
         self._addresses = (None if generators is None
                            else np.array([ziggurat.addresses(gen) for gen in generators]))
+        self._beam = [] if beam is None else beam[0]
+        self.beam_scale = np.array((0.0, 0.0) if beam is None else beam[1], dtype=float)
+        """(angle SD rad, rate SD rad/s) of the measured beam's noise."""
+        self.beam_addresses = (None if beam is None
+                               else np.array([ziggurat.addresses(gen) for gen in beam[0]]))
+        """(ntrial, ziggurat.NADDRESSES) the beam generators' addresses, for compiled
+        code while `lent` (or None)."""
 
     @classmethod
     def zeros(cls, ntrial: int, nagent: int) -> Noise:
@@ -116,6 +136,6 @@ class Noise:
     def _locked(self) -> Iterator[np.ndarray]:
         """The generators' addresses, with their locks held."""
         with contextlib.ExitStack() as locks:
-            for gen in self._generators:
+            for gen in [*self._generators, *self._beam]:
                 locks.enter_context(gen.bit_generator.lock)
             yield self._addresses

@@ -10,7 +10,7 @@ from filterpy.kalman import KalmanFilter
 from numpy.testing import assert_allclose
 
 from controllers import consensus, estimation, graphs
-from controllers.law import Record, TeamController
+from controllers.law import StepLog, TeamController
 from controllers.task_level import normal_form, riccati, riccati_residual
 from ipms_mj import runner
 from ipms_mj.laws import law_params, process_cov
@@ -101,7 +101,7 @@ def test_consensus_form_equals_node_level_law_on_the_complete_graph():
     ctrl = TeamController(params, shares)
     ctrl.prior[...] = rng.normal(5.0, 1.0, (2, ntrial, n))
     meas = rng.normal(5.0, 1.0, (ntrial, n))
-    rec = Record.empty(10, ntrial, n)
+    rec = StepLog.empty(10, ntrial, n)
     ctrl.step(3, meas, rec)
     yh, ydh = rec.estimate[3]
     out = type("Step", (), {"a_task": rec.a_task[3], "u": rec.u[3], "u_perp": rec.u_perp[3]})

@@ -5,11 +5,13 @@ position and velocity stages and before the actuation. `control_function` (a
 numba ``cfunc``) runs there, one simulation at a time, on whichever thread of
 the `mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
 forces, draws that trial's noise from its own generator (`ziggurat`),
-runs its Kalman update, commands and prediction (`controllers.kernels`, the
-same code as the ideal plant's), writes the actuator controls, and records the
-sample. Python then steps a whole block of control periods per `Batch.step`
-call, and the controller runs on the batch's threads, beside the physics,
-instead of between its calls.
+with beam feedback (`controllers.beam`) measures the beam's angle and rate
+(their own noise, from the trial's beam generator) and sets the moment's
+target from them, runs its Kalman update, commands and prediction
+(`controllers.kernels`, the same code as the ideal plant's), writes the
+actuator controls, and records the sample. Python then steps a whole block
+of control periods per `Batch.step` call, and the controller runs on the
+batch's threads, beside the physics, instead of between its calls.
 
 A simulation is the callback's when its ``userdata`` holds `TAG`; its other
 slots give the address of its batch's `context.Context` and its trial row. Any other
@@ -52,7 +54,7 @@ inf; i >= 0: finger i lost contact for longer than ``max_lost`` samples."""
 
 _DATA = mjlayout.data_offsets()
 _TIME, _QPOS, _CTRL = _DATA["time"], _DATA["qpos"], _DATA["ctrl"]
-_USERDATA, _SENSORDATA = _DATA["userdata"], _DATA["sensordata"]
+_USERDATA, _SENSORDATA, _QVEL = _DATA["userdata"], _DATA["sensordata"], _DATA["qvel"]
 _FLG_RNEPOST = _DATA["flg_rnepost"]
 _NUSERDATA = mjlayout.model_offsets()["nuserdata"]
 CTRL_OFFSET = _CTRL
@@ -72,14 +74,14 @@ def _i64s(address, first, shape):
 
 
 @numba.njit
-def _check(ctx, t, k, contact, measured, command):  # noqa: PLR0917 (compiled: positional)
-    """Fail trial row t at sample k if a pad has read no force for too long, or on NaN or inf.
+def _check(ctx, row, k, contact, measured, command):  # noqa: PLR0917 (compiled: positional)
+    """Fail trial row `row` at sample k if a pad has read no force for too long, or on NaN or inf.
 
     NaN or inf in the pad forces, the measurements or the force command
     (which MuJoCo would zero, with a BADCTRL warning). Returns whether it failed.
     """
     n = ctx.nagent
-    last = _i64s(ctx.last_contact, n * t, n)
+    last = _i64s(ctx.last_contact, n * row, n)
     fail_step = _i64s(ctx.fail_step, 0, ctx.ntrial)
     fail_cause = _i64s(ctx.fail_cause, 0, ctx.ntrial)
     for i in range(n):
@@ -87,18 +89,18 @@ def _check(ctx, t, k, contact, measured, command):  # noqa: PLR0917 (compiled: p
             last[i] = k
     for i in range(n):
         if k - last[i] > ctx.max_lost:
-            fail_step[t], fail_cause[t] = k, i
+            fail_step[row], fail_cause[row] = k, i
             return True
     for i in range(n):
         if not (np.isfinite(contact[i]) and np.isfinite(measured[0, i])
                 and np.isfinite(command[0, 0, i]) and np.isfinite(command[1, 0, i])):
-            fail_step[t], fail_cause[t] = k, NONFINITE
+            fail_step[row], fail_cause[row] = k, NONFINITE
             return True
     return False
 
 
 @numba.njit  # compiled into, and cached with, the callback (it reads the struct offsets)
-def _sensors(m, d, ctx, t, k):
+def _sensors(m, d, ctx, row, k):
     """The sensordata holding sample k's pad forces (module docstring: which one, and why)."""
     if ctx.current_sensors:  # mj_forward's acceleration stage, with the controls still applied
         stage = _i64s(ctx.acceleration_stage, 0, 4)
@@ -108,7 +110,7 @@ def _sensors(m, d, ctx, t, k):
         call(stage[3], m, d)
         sensors = f64_field(d, _SENSORDATA)
     elif k == ctx.first_k:
-        sensors = f64_ptr(ctx.sensors + 8 * t * ctx.nsensordata)  # row t of the bound array
+        sensors = f64_ptr(ctx.sensors + 8 * row * ctx.nsensordata)  # this row of the bound array
     else:
         sensors = f64_field(d, _SENSORDATA)
     return numba.carray(sensors, ctx.nsensordata)
@@ -141,37 +143,64 @@ def _record(d, ctx, sample, sensors, command):
 
 
 @numba.njit
-def _sample(m, d, ctx, t, k):
-    """Record, measure, update, command and predict sample k of trial row t; write the controls.
+def _beam_target(d, ctx, row, sample, offset_k):
+    """Measure the beam (angle and rate, each with its own noise) and set the moment's target.
+
+    Writes the moment's offset into offset_k (`kernels.beam_target_trial`)
+    and records the target (N m).
+    """
+    angle = numba.carray(f64_field(d, _SENSORDATA), ctx.nsensordata)[ctx.beam_adr]
+    rate = numba.carray(f64_field(d, _QVEL), ctx.beam_dof + 1)[ctx.beam_dof]
+    if ctx.noisy:  # the trial's own beam generator: two unit normals per sample
+        generator = _i64s(ctx.beam_generators, ziggurat.NADDRESSES * row, ziggurat.NADDRESSES)
+        scale = _f64s(ctx.beam_scale, 0, 2)
+        angle += scale[0] * ziggurat.standard_normal(generator)
+        rate += scale[1] * ziggurat.standard_normal(generator)
+    target = kernels.beam_target_trial(_f64s(ctx.beam, 0, 12), angle, rate,
+                                       _f64s(ctx.beam_desired, 2 * row, 2), offset_k)
+    _f64s(ctx.moment_target, sample, 1)[0] = target
+
+
+@numba.njit
+def _sample(m, d, ctx, row, k):
+    """Record, measure, update, command and predict sample k of trial row `row`; write the controls.
 
     The law's kernels run on this trial's own rows, as a batch of one trial.
     """
-    nstep, n = ctx.nstep, ctx.nagent
+    nstep, n, ntask = ctx.nstep, ctx.nagent, ctx.ntask
     gains = _f64s(ctx.gains, 0, (nstep, 2))
-    matrix = _f64s(ctx.matrix, 0, (2, n, n + 1))
-    bias = _f64s(ctx.bias, t * n, (1, n))
-    tare = _f64s(ctx.tare, t * n, n)
-    prior = _f64s(ctx.prior, t * 2 * n, (2, 1, n))
-    post = _f64s(ctx.post, t * 2 * n, (2, 1, n))
-    command = _f64s(ctx.command, t * 2 * n, (2, 1, n))
-    drawn = _f64s(ctx.noise, t * 3 * n, (3, n))
+    matrix = _f64s(ctx.matrix, 0, (2, n, n + ntask))
+    bias = _f64s(ctx.bias, row * n, (1, n))
+    tare = _f64s(ctx.tare, row * n, n)
+    prior = _f64s(ctx.prior, row * 2 * n, (2, 1, n))
+    post = _f64s(ctx.post, row * 2 * n, (2, 1, n))
+    command = _f64s(ctx.command, row * 2 * n, (2, 1, n))
+    drawn = _f64s(ctx.noise, row * 3 * n, (3, n))
     if ctx.noisy:  # this sample's [w_force, w_rate, v], drawn as the ideal plant draws them
-        generator = _i64s(ctx.generators, ziggurat.NADDRESSES * t, ziggurat.NADDRESSES)
+        generator = _i64s(ctx.generators, ziggurat.NADDRESSES * row, ziggurat.NADDRESSES)
         noise.step_noise(generator, _f64s(ctx.scale, 0, 4), drawn)
-    sample = t * nstep + k  # trial-major records: this trial's samples are contiguous
+    sample = row * nstep + k  # trial-major records: this trial's samples are contiguous
     measured = _f64s(ctx.measured, sample * n, (1, n))
     u = _f64s(ctx.u, sample * n, (1, n))
     a_task = _f64s(ctx.a_task, sample, 1)
     u_perp = _f64s(ctx.u_perp, sample * n, (1, n))
+    offset_k = _f64s(ctx.offset_k, row * ntask, ntask)
+    table = _f64s(ctx.offset, k * ntask, ntask)
+    for r in range(ntask):
+        offset_k[r] = table[r]
+    if ctx.beam_feedback:
+        _beam_target(d, ctx, row, sample, offset_k)
 
-    contact = _record(d, ctx, sample, _sensors(m, d, ctx, t, k), command)
+    contact = _record(d, ctx, sample, _sensors(m, d, ctx, row, k), command)
     force = _f64s(ctx.force, sample * n, n)
     for i in range(n):
         force[i] = contact[i] - tare[i]
         measured[0, i] = force[i] + drawn[2, i]
     dt = ctx.dt_s
     kernels.update_and_command_trial(0, measured, prior, gains[k, 0], gains[k, 1], matrix, bias,
-                                     _f64s(ctx.offset, k, 1)[0], post, u, a_task, u_perp)
+                                     offset_k, _f64s(ctx.spread, 0, (n, ntask)),
+                                     _f64s(ctx.tasks, row * ntask, ntask), post, u, a_task,
+                                     u_perp)
     estimate = _f64s(ctx.estimate, sample * n, n)
     estimate_rate = _f64s(ctx.estimate_rate, sample * n, n)
     for i in range(n):
@@ -182,7 +211,7 @@ def _sample(m, d, ctx, t, k):
     for i in range(n):
         command[0, 0, i] += drawn[0, i]
         command[1, 0, i] += drawn[1, i]
-    failed = _check(ctx, t, k, contact, measured, command)
+    failed = _check(ctx, row, k, contact, measured, command)
     if k + 1 < nstep and not failed:
         act = _i64s(ctx.act_id, 0, n)
         ctrl = numba.carray(f64_field(d, _CTRL), ctx.nu)
@@ -221,8 +250,8 @@ def substep(d, timestep_s):
 
 def _control(m, d):
     """mjcb_control: one control sample of an apparatus trial, at its control instants only."""
-    address, t = own_trial(m, d)
-    if t < 0:
+    address, row = own_trial(m, d)
+    if row < 0:
         return
     ctx = context.record(address)
     step = substep(d, ctx.timestep_s)
@@ -230,15 +259,15 @@ def _control(m, d):
         return
     k = step // ctx.nsub
     next_k = _i64s(ctx.next_k, 0, ctx.ntrial)
-    failed = _i64s(ctx.fail_step, 0, ctx.ntrial)[t] >= 0
+    failed = _i64s(ctx.fail_step, 0, ctx.ntrial)[row] >= 0
     block = k - ctx.block_start
-    if failed or k != next_k[t] or block < 0 or block >= ctx.block_len:
+    if failed or k != next_k[row] or block < 0 or block >= ctx.block_len:
         return  # a failed trial's simulation runs on with its last controls
-    _sample(m, d, ctx, t, k)
-    next_k[t] = k + 1
+    _sample(m, d, ctx, row, k)
+    next_k[row] = k + 1
 
 
-_BUILD = (_TIME, _FLG_RNEPOST, _QPOS, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA,
+_BUILD = (_TIME, _FLG_RNEPOST, _QPOS, _QVEL, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA,
           jitcache.fingerprint(kernels, noise, ziggurat, pointers, context))
 """What the compiled callback bakes in: the struct offsets it reads, and the
 sources of the modules whose compiled code (and context layout) it inlines."""

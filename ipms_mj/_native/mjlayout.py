@@ -26,7 +26,7 @@ _SCALARS = {  # the scalar types up to the fields read; another one raises Layou
     "mjtNum": ctypes.c_double,
 }
 
-DATA_POINTERS = ("qpos", "ctrl", "userdata", "sensordata")
+DATA_POINTERS = ("qpos", "qvel", "ctrl", "userdata", "sensordata")
 """mjData array fields (pointers) whose offsets `data_offsets` gives."""
 
 DATA_FIELDS = ("time", "flg_rnepost", *DATA_POINTERS)
@@ -93,7 +93,7 @@ def check(model: mujoco.MjModel) -> None:
     """Confirm the offsets on `model` and a fresh MjData of it.
 
     Args:
-      model: a model whose qpos, ctrl, userdata and sensordata are not empty
+      model: a model whose qpos, qvel, ctrl, userdata and sensordata are not empty
         (the pointer of an empty array may equal its
         neighbour's).
 

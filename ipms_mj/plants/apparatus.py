@@ -21,6 +21,13 @@ substep before t_k (a latency of one timestep, 0.5 ms);
 ``apparatus.current_sensors`` reads them at t_k itself, recomputing the
 acceleration stage there. The beam angle and joint positions are those at t_k.
 
+The law is the ideal plant's, task Jacobian included (`controllers.law`): a
+moment task variable is the moment of the agents' estimated forces. In
+MOVING with beam feedback (`ipms_mj.laws.beam_feedback`) the agents also
+measure the beam's angle and rate at t_k, each with its own noise from the
+trial's beam stream, and a PD on them sets the moment's target
+(`controllers.beam`; recorded as ``moment_target``).
+
 Finger weight: with ``apparatus.finger_gravcomp`` (default) the finger bodies
 are gravity-compensated, so the pads carry the actuator force alone; the pads
 are massless, so their own weight is not on the sensors. With stiff contact,
@@ -44,7 +51,7 @@ import numpy as np
 from controllers.law import LawParams, TeamController
 from ipms_mj._native import callback, mjlayout, ziggurat
 from ipms_mj._native.context import Context
-from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams
+from ipms_mj.apparatus_params import FINGER_NAMES, ApparatusParams, Condition
 from ipms_mj.config import Config, ConfigError
 from ipms_mj.laws import law_params
 from ipms_mj.plants import base, mjcf
@@ -126,14 +133,21 @@ class ApparatusPlant:
         check(config)
         return cls(law_params(config), config.apparatus, threads=threads)
 
+    @property
+    def beam_feedback(self) -> bool:
+        """Whether the agents see the beam (a law with beam feedback, on a free beam)."""
+        return self.law.beam is not None and self.params.condition is Condition.MOVING
+
     def empty(self, ntrial: int) -> dict[str, np.ndarray]:
-        """The `base.COMMON` arrays, then `SIGNALS`, of `ntrial` trials, uninitialised."""
+        """The `base.COMMON` arrays, then `SIGNALS` (and ``moment_target``), uninitialised."""
         nstep, n = self.law.nstep, self.law.nagent
         arrays = base.common_arrays(ntrial, nstep, n)
         arrays.update(contact_force=np.empty((ntrial, nstep, n)),
                       actuator_force=np.empty((ntrial, nstep, n)),
                       beam_angle=np.empty((ntrial, nstep)),
                       qpos=np.empty((ntrial, nstep, self.model.nq)))
+        if self.beam_feedback:
+            arrays["moment_target"] = np.empty((ntrial, nstep))
         return arrays
 
     def simulate(self, shares: np.ndarray, noise: Noise, *,
@@ -149,7 +163,9 @@ class ApparatusPlant:
         actuator_force (ntrial, nstep, 4) the force command applied over
         [t_k-1, t_k), N (``rate`` is its rate, N/s); beam_angle (ntrial,
         nstep) at t_k, rad (positive: B's end down); qpos (ntrial, nstep, nq)
-        joint positions (beam hinge rad, fingers m).
+        joint positions (beam hinge rad, fingers m); with beam feedback,
+        moment_target (ntrial, nstep) the moment's target from the measured
+        beam, N m.
         """
         law, model, ids, params = self.law, self.model, self._ids, self.params
         ntrial, nstep = shares.shape[0], law.nstep
@@ -166,8 +182,12 @@ class ApparatusPlant:
         warned = _Warnings(ntrial)
         with callback.installed(), noise.lent() as generators:
             ctx.set(noisy=int(generators is not None))
-            ctx.point(generators=np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
-                      if generators is None else generators)
+            unused = np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
+            beam_generators = noise.beam_addresses
+            if self.beam_feedback and generators is not None and beam_generators is None:
+                raise ValueError("beam feedback needs the trials' beam noise (Noise(beam=...))")
+            ctx.point(generators=unused if generators is None else generators,
+                      beam_generators=unused if beam_generators is None else beam_generators)
             for start in range(0, nstep, BLOCK_STEPS):
                 stop = min(start + BLOCK_STEPS, nstep)
                 ctx.set(block_start=start, block_len=stop - start, first_k=start)
@@ -194,13 +214,19 @@ class ApparatusPlant:
                                f"nsensordata) array (shape {sensors.shape}, strides "
                                f"{sensors.strides})")
         ctx = Context()
-        ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n, nq=model.nq, nu=model.nu,
+        ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n, ntask=law.ntask,
+                beam_feedback=int(self.beam_feedback), beam_dof=ids.beam_dof_adr,
+                nq=model.nq, nu=model.nu,
                 nsensordata=model.nsensordata, nsub=self.nsub,
                 current_sensors=int(params.current_sensors), beam_adr=ids.beam_angle_adr,
                 max_lost=int(np.ceil(params.max_contact_loss_s / law.dt_s)),
                 dt_s=law.dt_s, timestep_s=params.timestep_s, preload_n=params.preload_n,
                 contact_eps_n=CONTACT_EPS_N)
-        inputs = {"scale": noise.scale, "gains": law.gains, "offset": law.task.offset,
+        beam = np.zeros(12) if law.beam is None else law.beam.packed
+        inputs = {"scale": noise.scale, "gains": law.gains, "offset": team.offsets,
+                  "offset_k": np.zeros((ntrial, law.ntask)), "tasks": np.zeros((ntrial, law.ntask)),
+                  "spread": law.spread, "beam": beam, "beam_desired": np.zeros((ntrial, 2)),
+                  "beam_scale": noise.beam_scale,
                   "matrix": team.matrix, "bias": team.bias, "tare": tare,
                   "prior": np.zeros((ntrial, 2, n)),  # zhat(0) = 0, as `TeamController.prior`
                   "post": np.zeros((ntrial, 2, n)),
@@ -215,6 +241,8 @@ class ApparatusPlant:
                                                 else np.float64)
                      for name, arr in inputs.items()})
         ctx.point(**arrays)  # the chunk's records, written in place
+        if "moment_target" not in arrays:
+            ctx.point(moment_target=np.zeros(1))  # never written without beam feedback
         return ctx
 
 

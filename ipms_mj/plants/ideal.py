@@ -2,6 +2,10 @@
 
 z_{k+1} = F z_k + B u_k + w_k,  z = [y, ydot]   (exact ZOH discretisation)
 m_k     = y_k + v_k
+
+It has no beam: a moment task variable (task.jacobian = "force_moment") is
+the moment of the agents' estimated forces, held at its target (0) from the
+forces alone; beam feedback is the apparatus's (MOVING).
 """
 
 from __future__ import annotations
@@ -60,9 +64,9 @@ class IdealPlant:
         state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
         for start in range(0, law.nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, law.nstep)
-            kernels.ideal_steps(start, law.gains, law.task.offset, ctrl.matrix, ctrl.bias,
-                                law.dt_s, noise.block(start, stop), state, ctrl.prior,
-                                *arrays.values())
+            kernels.ideal_steps(start, law.gains, ctrl.offsets, ctrl.matrix, ctrl.bias,
+                                law.spread, law.dt_s, noise.block(start, stop), state,
+                                ctrl.prior, *arrays.values())
             if not np.isfinite(state).all():
                 _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
             if progress is not None:

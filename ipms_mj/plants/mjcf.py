@@ -168,6 +168,7 @@ class ApparatusIds:
         finger_dof_adr: qvel index of each finger's slide joint (m/s, downward).
         beam_qpos_adr: qpos index of the beam hinge (rad, positive tilts B's end
             down).
+        beam_dof_adr: qvel index of the beam hinge (rad/s).
         beam_angle_adr: sensordata index of the `beam_angle` sensor (rad).
         beam_lock_id: equality id of `beam_lock`; eq_active 1 is FIXED.
     """
@@ -178,6 +179,7 @@ class ApparatusIds:
     finger_qpos_adr: np.ndarray
     finger_dof_adr: np.ndarray
     beam_qpos_adr: int
+    beam_dof_adr: int
     beam_angle_adr: int
     beam_lock_id: int
 
@@ -208,6 +210,7 @@ class ApparatusIds:
             finger_qpos_adr=per_finger(lambda n: model.joint(f"{n}_slide").qposadr[0]),
             finger_dof_adr=per_finger(lambda n: model.joint(f"{n}_slide").dofadr[0]),
             beam_qpos_adr=int(model.joint("beam_hinge").qposadr[0]),
+            beam_dof_adr=int(model.joint("beam_hinge").dofadr[0]),
             beam_angle_adr=int(model.sensor("beam_angle").adr[0]),
             beam_lock_id=int(model.equality("beam_lock").id),
         )
