@@ -3,9 +3,10 @@
 On a free seesaw a moment error integrates into tilt. With beam feedback the
 moment's target is
 
-    M_t(t) = -(kp theta_m + kd thetadot_m)          (N m; theta > 0: B's end down)
+    M_t(t) = r_t - (kp theta_m + kd thetadot_m)     (N m; theta > 0: B's end down)
 
-theta_m, thetadot_m the measured angle and rate (each with its own noise).
+r_t the moment's configured target (default 0), theta_m, thetadot_m the
+measured angle and rate (each with its own noise).
 The moment follows M_t through its own desired response (the task law of its
 row), so the loop is beam <- moment loop <- PD. Gains from an argument, not a
 fit: the beam, of inertia I about the fulcrum, closed by the PD alone is
@@ -57,8 +58,8 @@ class BeamFeedback:
       kd_n_m_s_per_rad: derivative gain.
       angle_sd_rad: SD of the measured angle's noise, per sample.
       rate_sd_rad_s: SD of the measured rate's noise, per sample.
-      packed: (12,) [row, kp, kd, Phi (4, row-major), Gamma (2), gamma_d,
-        (1/2) B^T P_c (2)] (`controllers.kernels.beam_target_trial`).
+      packed: (13,) [row, kp, kd, Phi (4, row-major), Gamma (2), gamma_d,
+        (1/2) B^T P_c (2), r_t] (`controllers.kernels.beam_target_trial`).
     """
 
     row: int
@@ -69,10 +70,11 @@ class BeamFeedback:
     packed: np.ndarray
 
     @classmethod
-    def build(cls, row: int, law: TaskLaw, a_d: np.ndarray, b_d: np.ndarray, dt_s: float, *,
-              kp: float, kd: float, angle_sd_rad: float, rate_sd_rad_s: float) -> BeamFeedback:
-        """The feedback onto row `row`, whose task law and desired (A_d, B_d) are given."""
+    def build(cls, row: int, law: TaskLaw, a_d: np.ndarray, b_d: np.ndarray, dt_s: float,  # noqa: PLR0913
+              target: float, *, kp: float, kd: float, angle_sd_rad: float,
+              rate_sd_rad_s: float) -> BeamFeedback:
+        """The feedback onto row `row` (its task law, desired (A_d, B_d) and target r_t)."""
         phi, gamma = desired_step(a_d, b_d, dt_s)
         packed = np.concatenate([[row, kp, kd], phi.ravel(), gamma, [law.gamma_d],
-                                 0.5 * law.p_c[1]])
+                                 0.5 * law.p_c[1], [target]])
         return cls(row, kp, kd, angle_sd_rad, rate_sd_rad_s, packed)

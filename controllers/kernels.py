@@ -83,13 +83,14 @@ def update_and_command(measured, prior, gain0, gain1, matrix, bias, offset_k, sp
 def beam_target_trial(beam, angle_rad, rate_rad_s, desired, offset_k):
     """The moment's target from the beam (a PD on its measured angle), and its offset.
 
-    target = -(kp angle + kd rate) (N m: a moment tilting the beam back); the
+    target = r_t - (kp angle + kd rate) (N m: r_t the row's configured
+    target, minus a moment tilting the beam back); the
     moment's desired state zd follows it as the desired response does a
     step target (exact ZOH: zd <- Phi zd + Gamma target), and its offset is
     gamma_d target + (1/2) B^T P_c zd, the task law's at this target.
 
     Args:
-      beam: (12,) `controllers.beam.BeamFeedback.packed`.
+      beam: (13,) `controllers.beam.BeamFeedback.packed`.
       angle_rad: measured beam angle, rad.
       rate_rad_s: measured beam rate, rad/s.
       desired: (2,) the moment's desired [moment (N m), rate (N m/s)], in and out.
@@ -98,7 +99,7 @@ def beam_target_trial(beam, angle_rad, rate_rad_s, desired, offset_k):
     Returns:
       The target, N m.
     """
-    target = -(beam[1] * angle_rad + beam[2] * rate_rad_s)
+    target = beam[12] - (beam[1] * angle_rad + beam[2] * rate_rad_s)
     row = int(beam[0])
     offset_k[row] = beam[9] * target + (beam[10] * desired[0] + beam[11] * desired[1])
     zd0, zd1 = desired[0], desired[1]

@@ -88,10 +88,10 @@ def targets_defect(jacobian: np.ndarray, targets: np.ndarray, target_force_n: fl
     if r.shape != (j.shape[0],) or not np.all(np.isfinite(r)):
         return f"{j.shape[0]} finite numbers (one per row of task.jacobian), not {r.tolist()}"
     for i, row in enumerate(j):
-        want = row[0] * j.shape[1] * target_force_n
+        want = float(row[0] * j.shape[1] * target_force_n)
         if is_total_row(row) and r[i] != want:
             return (f"{want!r} at row {i} (a total-force row's target is c N task.target_force_n), "
-                    f"not {r[i]!r}")
+                    f"not {float(r[i])!r}")
     return None
 
 

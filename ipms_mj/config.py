@@ -202,8 +202,9 @@ class TaskConfig:
         is the total's run this many times faster (natural frequency times
         the ratio, same damping and DC gain). 1: the same response.
       beam_feedback: with "force_moment" on the apparatus in MOVING, the
-        agents see the beam: the moment's target is -(kp angle + kd rate) of
-        the measured beam (`controllers.beam`); false, or any other plant,
+        agents see the beam: the moment's target is its task.targets entry
+        minus (kp angle + kd rate) of the measured beam (`controllers.beam`);
+        false, or any other plant,
         condition or Jacobian: the moment is held at its target from the
         forces alone.
       beam_kp_n_m_per_rad: kp of that PD, N m/rad. Default I omega_b^2 with

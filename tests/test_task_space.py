@@ -3,8 +3,12 @@
 import numpy as np
 import pytest
 
+from numpy.testing import assert_allclose
+
 from controllers import task_space
 from ipms_mj import config as cfg_mod
+from ipms_mj import runner
+from ipms_mj.theory import share_moments
 
 ARMS_M = np.array([-0.25, -0.25, 0.25, 0.25])
 
@@ -74,3 +78,51 @@ def test_config_refuses_an_unknown_name_and_force_moment_for_other_n():
         cfg_mod.from_dict({"task": {"jacobian": "force_moment"},
                            "agents": {"names": ["a", "b", "c"]},
                            "shares": {"covariance": np.eye(3).tolist()}})
+
+
+@pytest.mark.parametrize(("overrides", "words"), [
+    ({"task": {"jacobian": "force_moment", "targets": [20.0, 6.0]}},
+     "task.targets: must be targets that shares"),
+    ({"task": {"jacobian": "force_moment", "targets": [20.0]}},
+     "task.targets: must be 2 finite numbers"),
+    ({"task": {"jacobian": "force_moment", "targets": [21.0, 0.0]}},
+     "task.targets: must be 20.0 at row 0"),
+    ({"task": {"jacobian": "force_moment"}, "shares": {"fixed": [0.35, 0.35, 0.15, 0.15]}},
+     r"shares.fixed: must be shares consistent with task.targets within 0.001 \(the nearest "
+     r"are \[0.25, 0.25, 0.25, 0.25\]\)"),
+    ({"task": {"moment_bandwidth_ratio": 0.0}}, "task.moment_bandwidth_ratio: must be a finite"),
+    ({"task": {"beam_kp_n_m_per_rad": -1.0}}, "task.beam_kp_n_m_per_rad: must be a finite"),
+])
+def test_config_refuses_infeasible_targets_and_shares_in_one_line(overrides, words):
+    with pytest.raises(cfg_mod.ConfigError, match="^" + words) as err:
+        cfg_mod.from_dict(overrides)
+    assert "\n" not in str(err.value)
+
+
+def test_fixed_shares_within_tolerance_are_projected_onto_the_feasible_set():
+    config = cfg_mod.from_dict({"task": {"jacobian": "force_moment"},
+                                "shares": {"fixed": [0.3, 0.2, 0.2, 0.3004]}})
+    shares = runner.trial_inputs(config, 0, [0, 1])[0]
+    arms = np.array(config.apparatus.pad_positions_m)
+    # exact up to rounding of the O(1) projection: 1e-15 is a few ulps
+    assert_allclose(shares @ arms, 0.0, atol=1e-15)
+    assert_allclose(shares.sum(axis=1), 1.0, rtol=1e-15)
+
+
+def test_sampled_shares_are_feasible_and_the_total_sampler_is_unchanged():
+    total = cfg_mod.Config()
+    moment = cfg_mod.from_dict({"task": {"jacobian": "force_moment"}})
+    assert total.share_constraints() is None
+    s_total = runner.trial_inputs(total, 4, range(50))[0]
+    s_moment = runner.trial_inputs(moment, 4, range(50))[0]
+    arms = np.array(moment.apparatus.pad_positions_m)
+    assert_allclose(s_moment @ arms, 0.0, atol=1e-15)  # each side carries half
+    assert_allclose(s_moment[:, :2].sum(axis=1), 0.5, atol=1e-15)
+    assert np.all((s_moment >= 0) & (s_moment <= 1))
+    # the C_m-metric projection of the same draw: the within-person split stays random
+    assert np.std(s_moment[:, 0] - s_moment[:, 1]) > 0.1
+    assert np.abs(s_total @ arms).max() > 0.05  # the total law's shares are not projected
+    # the theory's share sample follows the sampler (mean: each side a half)
+    moments = share_moments.share_moments(moment)
+    assert_allclose(moments.mean[:2].sum(), 0.5, atol=1e-12)
+    assert_allclose(arms @ moments.cov @ arms, 0.0, atol=1e-15)

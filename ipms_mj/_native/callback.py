@@ -156,7 +156,7 @@ def _beam_target(d, ctx, row, sample, offset_k):
         scale = _f64s(ctx.beam_scale, 0, 2)
         angle += scale[0] * ziggurat.standard_normal(generator)
         rate += scale[1] * ziggurat.standard_normal(generator)
-    target = kernels.beam_target_trial(_f64s(ctx.beam, 0, 12), angle, rate,
+    target = kernels.beam_target_trial(_f64s(ctx.beam, 0, 13), angle, rate,
                                        _f64s(ctx.beam_desired, 2 * row, 2), offset_k)
     _f64s(ctx.moment_target, sample, 1)[0] = target
 

@@ -44,7 +44,7 @@ _FIELDS = (  # (name, kind, meaning): `Struct`
     ("tasks", "a", "(ntrial, k) scratch: the task variables' commands"),
     ("spread", "a", "(N, k) `LawParams.spread`"),
     ("matrix", "a", "(2, N, N + k) command matrix"),
-    ("beam", "a", "(12,) `BeamFeedback.packed` (unused without beam feedback)"),
+    ("beam", "a", "(13,) `BeamFeedback.packed` (unused without beam feedback)"),
     ("beam_desired", "a", "(ntrial, 2) the moment's desired state under beam feedback"),
     ("beam_scale", "a", "(2,) SD of the measured beam angle (rad) and rate (rad/s) noise"),
     ("beam_generators", "n", "(ntrial, ziggurat.NADDRESSES) beam-noise generators"),

@@ -222,7 +222,7 @@ class ApparatusPlant:
                 max_lost=int(np.ceil(params.max_contact_loss_s / law.dt_s)),
                 dt_s=law.dt_s, timestep_s=params.timestep_s, preload_n=params.preload_n,
                 contact_eps_n=CONTACT_EPS_N)
-        beam = np.zeros(12) if law.beam is None else law.beam.packed
+        beam = np.zeros(13) if law.beam is None else law.beam.packed
         inputs = {"scale": noise.scale, "gains": law.gains, "offset": team.offsets,
                   "offset_k": np.zeros((ntrial, law.ntask)), "tasks": np.zeros((ntrial, law.ntask)),
                   "spread": law.spread, "beam": beam, "beam_desired": np.zeros((ntrial, 2)),
