@@ -70,8 +70,8 @@ class BeamFeedback:
     packed: np.ndarray
 
     @classmethod
-    def build(cls, row: int, law: TaskLaw, a_d: np.ndarray, b_d: np.ndarray, dt_s: float,  # noqa: PLR0913
-              target: float, *, kp: float, kd: float, angle_sd_rad: float,
+    def build(cls, row: int, law: TaskLaw, a_d: np.ndarray, b_d: np.ndarray, dt_s: float, *,  # noqa: PLR0913
+              target: float, kp: float, kd: float, angle_sd_rad: float,
               rate_sd_rad_s: float) -> BeamFeedback:
         """The feedback onto row `row` (its task law, desired (A_d, B_d) and target r_t)."""
         phi, gamma = desired_step(a_d, b_d, dt_s)

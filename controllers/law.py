@@ -130,7 +130,7 @@ class LawParams:
         if beam is not None:
             row = beam["row"]
             feedback = BeamFeedback.build(row, tasks[row], *responses[row], dt_s,
-                                          float(law_targets[row]),
+                                          target=float(law_targets[row]),
                                           **{key: v for key, v in beam.items() if key != "row"})
         return cls(dt_s, nstep, seq.table(nstep), tasks[0], lap, eta, target_force_n, jac, goals,
                    rows, spread, tasks, task_space.consensus_laplacian(lap, jac), feedback)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from numpy.testing import assert_allclose
 
 from controllers import task_space

@@ -84,7 +84,7 @@ def test_u_task_in_range_of_jt_and_u_cons_in_null_j_at_every_step(case, tmp_path
 
 
 def _null_poles(cfg) -> float:
-    """Slowest pole of x'' + eta mu x' + mu x = 0 over the eigenvalues mu of P L P / N on null(J)."""
+    """Slowest pole of x'' + eta mu x' + mu x = 0, mu the eigenvalues of P L P / N on null(J)."""
     law = law_params(cfg)
     proj = task_space.null_projector(law.jacobian)
     basis = np.linalg.svd(proj)[0][:, : law.nagent - law.ntask]  # orthonormal basis of null(J)

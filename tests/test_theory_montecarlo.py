@@ -33,6 +33,9 @@ CASES = {
     "complete4_sampled": [],
     "complete4_sampled_unfiltered_sum": ["analysis.filter_hz=0", "analysis.team_output=sum"],
     "ring4_fixed": ["consensus.graph=ring", "shares.fixed=[0.4,0.3,0.2,0.1]"],
+    # the two-task law: the moment held twice as fast, shares sampled onto l^T s = 0
+    "complete4_force_moment_sampled": ["task.jacobian=force_moment",
+                                       "task.moment_bandwidth_ratio=2"],
     "complete3_sampled": ['agents.names=["a","b","c"]',
                           "shares.covariance=[[0.010,0.002,-0.003],[0.002,0.012,-0.004],"
                           "[-0.003,-0.004,0.015]]"],
