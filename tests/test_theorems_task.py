@@ -15,7 +15,9 @@ from numpy.testing import assert_allclose
 
 from controllers import task_space
 from ipms_mj import presets, runner
+from ipms_mj.config import ConfigError
 from ipms_mj.laws import law_params
+from ipms_mj.theory import predict
 
 NAMES5 = "agents.names=['a','b','c','d','e']"
 COV5 = "shares.covariance=" + str((0.01 * np.eye(5)).tolist())
@@ -115,3 +117,31 @@ def test_disagreement_in_null_j_vanishes_at_the_shares(case, graph, tmp_path):
     assert bound < 1e-6
     assert np.abs(proj @ (final - steady)).max() < bound
     assert_allclose(final @ law.jacobian.T, law.targets, atol=1e-6)  # each target met
+
+
+def test_predict_refuses_a_jacobian_without_orthogonal_modes(tmp_path):
+    assignments, _ = _case("random", tmp_path, "trial.duration_s=1", "analysis.steady_s=[0.5, 1.0]",
+                           "analysis.transient_s=[0.2, 0.5]")
+    with pytest.raises(ConfigError, match="^task.jacobian: predict covers") as err:
+        predict(make_config(*assignments), ntrial=10)
+    assert "\n" not in str(err.value)
+
+
+def test_between_person_covariance_sign_follows_how_tightly_the_moment_is_held():
+    # Person A = a_index + a_middle, B = b_index + b_middle (equal arms): the
+    # total is A + B, the moment (B - A) a. cov(A, B) = (var(A + B) - var(B - A)) / 4.
+    # With the moment on the total's own response (ratio 1) both directions
+    # have the same loop and i.i.d. noise, and feasible shares do not move
+    # B - A: exactly 0. Held looser (ratio < 1) it varies more: negative;
+    # tighter: positive. predict's exact expectation, per sample (across trials).
+    a, b = np.array([1.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 1.0])
+    covs = {}
+    for ratio in (0.5, 1.0, 2.0):
+        cfg = make_config("task.jacobian=force_moment", f"task.moment_bandwidth_ratio={ratio}",
+                          "trial.duration_s=4", "analysis.steady_s=[2, 4]",
+                          "analysis.transient_s=[1, 2]")
+        cov = np.array(predict(cfg, ntrial=182)["covariances"]["across_trials"])
+        covs[ratio] = a @ cov @ b
+    scale = np.abs(covs[2.0])
+    assert covs[0.5] < -0.1 * scale and covs[2.0] > 0
+    assert abs(covs[1.0]) < 1e-9 * scale  # rounding of the modes' sums: ~1e-16 relative
