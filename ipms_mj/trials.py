@@ -11,8 +11,8 @@ name               shape                      meaning
 ``measured``       (ntrial, nstep, nagent)    measured force m_i = y_i + v_i, N
 ``estimate``       (ntrial, nstep, nagent)    Kalman estimate yhat_i (posterior), N
 ``u``              (ntrial, nstep, nagent)    command u_i (second derivative of force), N/s^2
-``u_par``          (ntrial, nstep, nagent)    task-level part (1/N) 1 1^T u = a_task 1, N/s^2
-``u_perp``         (ntrial, nstep, nagent)    inter-agent part (I - (1/N) 1 1^T) u, N/s^2
+``u_par``          (ntrial, nstep, nagent)    task-level part, in range(J^T) (1^T: a_task 1), N/s^2
+``u_perp``         (ntrial, nstep, nagent)    inter-agent part, in null(J), N/s^2
 ``shares``         (ntrial, nagent)           sharing ratios s, sum 1
 ``desired``        (nstep,)                   desired average force y_d, N
 ``desired_rate``   (nstep,)                   desired average rate, N/s

@@ -20,8 +20,9 @@ from ipms_mj.streams import Noise
 COMMON = ("force", "rate", "measured", "estimate", "estimate_rate", "u", "a_task", "u_perp")
 """Arrays every plant's chunk holds: (ntrial, nstep, N) true force y (N), its rate
 (N/s), measured force (N), the posterior estimates yhat (N) and ydothat (N/s),
-the command u (N/s^2), the inter-agent part u_perp (N/s^2); a_task (ntrial,
-nstep) the task-level command (N/s^2, u_par = a_task 1)."""
+the command u (N/s^2), the inter-agent part u_perp (u_cons, in null(J), N/s^2);
+a_task (ntrial, nstep) the first task variable's command (N/s^2; for J = 1^T the
+task-level command, u_par = a_task 1; else u_par = u - u_perp)."""
 
 
 @dataclasses.dataclass(frozen=True)
