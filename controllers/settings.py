@@ -74,6 +74,31 @@ class TaskConfig:
         fulcrum, J = [1_N^T; l^T], lever arms l = apparatus.pad_positions_m,
         4 agents), or the path of a file holding a (k, N) matrix of full row
         rank k < N (.npy, or text with comma or blank separated columns).
+      targets: targets r_t of the task variables r = J y, one per row of J in
+        its units (N for a force row, N m for a moment row); empty: every
+        agent at y_t, J (y_t 1_N) (the total N y_t), but the moment of
+        "force_moment" at 0. A total-force row c 1^T must have c N y_t (set
+        the total with target_force_n). Shares must be able to meet them
+        (`controllers.feasible`).
+      moment_bandwidth_ratio: how tightly the moment (every task variable
+        after the first) is held relative to the total: its desired response
+        is the total's run this many times faster (natural frequency times
+        the ratio, same damping and DC gain). 1: the same response.
+      beam_feedback: with "force_moment" on the apparatus in MOVING, the
+        agents see the beam: the moment's target is its task.targets entry
+        minus (kp angle + kd rate) of the measured beam (`controllers.beam`);
+        false, or any other plant, condition or Jacobian: the moment is held
+        at its target from the forces alone.
+      beam_kp_n_m_per_rad: kp of that PD, N m/rad. Default I omega_b^2 with
+        I = 0.020 kg m^2 (beam 0.0150 plus 4 fingers of 0.02 kg at 0.25 m)
+        and omega_b = sqrt(82)/5 = 1.81 rad/s, a factor 5 below the moment
+        loop's natural frequency (`controllers.beam`).
+      beam_kd_n_m_s_per_rad: kd of that PD, N m s/rad: 2 zeta_b omega_b I
+        with zeta_b = 0.7.
+      beam_angle_noise_rad: SD of the measured beam angle's noise, per
+        sample at the control rate, rad (a guess: 0.3 degrees).
+      beam_rate_noise_rad_s: SD of the measured beam rate's noise, per
+        sample, rad/s (a guess).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -85,9 +110,20 @@ class TaskConfig:
     omega_n_rad_s: float = 9.32
     q_task: tuple[tuple[float, ...], ...] = ((1.0, 0.0), (0.0, 1.0))
     jacobian: str = task_space.TOTAL
+    targets: tuple[float, ...] = ()
+    moment_bandwidth_ratio: float = 1.0
+    beam_feedback: bool = True
+    beam_kp_n_m_per_rad: float = 0.0657
+    beam_kd_n_m_s_per_rad: float = 0.0508
+    beam_angle_noise_rad: float = 0.005
+    beam_rate_noise_rad_s: float = 0.05
 
     def __post_init__(self):
         s = self.SECTION
+        checks.positive("moment_bandwidth_ratio", self.moment_bandwidth_ratio, section=s)
+        for name in ("beam_kp_n_m_per_rad", "beam_kd_n_m_s_per_rad", "beam_angle_noise_rad",
+                     "beam_rate_noise_rad_s"):
+            checks.nonnegative(name, getattr(self, name), section=s)
         if self.jacobian not in task_space.NAMED and not Path(self.jacobian).is_file():
             checks.fail("jacobian", f"{' or '.join(map(repr, task_space.NAMED))} or an existing "
                         "file holding a (k, N) matrix", self.jacobian, section=s)

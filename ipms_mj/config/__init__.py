@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import checks, graphs, task_space
+from controllers import checks, feasible, graphs, task_space
 from controllers.checks import CheckError, ConfigError
 from controllers.law import LawParams
 from controllers.settings import (
@@ -40,9 +40,9 @@ from controllers.settings import (
     NoiseConfig,
     TaskConfig,
 )
-from controllers.shares import PAPER_SHARE_COVARIANCE, SharesConfig
+from controllers.shares import PAPER_SHARE_COVARIANCE, SHARE_SUM_TOLERANCE, SharesConfig
 from ipms_mj.analysis.settings import AnalysisConfig
-from ipms_mj.plants.params import ApparatusParams
+from ipms_mj.plants.params import ApparatusParams, Condition
 
 __all__ = [
     "AgentsConfig", "AnalysisConfig", "ApparatusParams", "Config", "ConfigError",
@@ -201,6 +201,12 @@ class Config:
         problem = task_space.defect(self.task_jacobian(), n)
         if problem:
             checks.fail("jacobian", problem, self.task.jacobian, section="task")
+        bad = feasible.defect(self.task_jacobian(), self.task_targets(), self.task.target_force_n,
+                              np.array(self.shares.fixed), SHARE_SUM_TOLERANCE)
+        if bad:
+            section, key = bad[0].split(".") if "." in bad[0] else ("task", bad[0])
+            got = self.shares.fixed if section == "shares" else self.task.targets
+            checks.fail(key, bad[1], list(got), section=section)
 
     @property
     def nagent(self) -> int:
@@ -225,6 +231,24 @@ class Config:
         if name == task_space.FORCE_MOMENT:
             return task_space.force_moment(np.array(self.apparatus.pad_positions_m))
         return _read_matrix(Path(name))
+
+    def task_targets(self) -> np.ndarray:
+        """(k,) targets r_t of the task variables (`task.targets`, or their default)."""
+        if self.task.targets:
+            return np.array(self.task.targets, dtype=float)
+        return task_space.default_targets(self.task_jacobian(), self.task.jacobian,
+                                          self.task.target_force_n)
+
+    def share_constraints(self) -> feasible.ShareConstraints | None:
+        """The shares consistent with the task targets; None for J = 1^T (any s summing to 1)."""
+        cons = feasible.constraints(self.task_jacobian(), self.task_targets(),
+                                    self.task.target_force_n)
+        return None if cons is None or cons.only_sum else cons
+
+    def beam_feedback(self) -> bool:
+        """Whether the agents see the beam: task.beam_feedback, "force_moment", MOVING."""
+        return (self.task.beam_feedback and self.task.jacobian == task_space.FORCE_MOMENT
+                and self.apparatus.condition is Condition.MOVING)
 
     def adjacency(self) -> np.ndarray:
         """(N, N) adjacency matrix of the interaction graph."""
@@ -254,12 +278,18 @@ def process_cov(config: Config) -> np.ndarray:
 @functools.lru_cache(maxsize=16)
 def law_params(config: Config) -> LawParams:
     """The law of `config` (cached: the gain recursion is run once per config)."""
-    a_d, b_d = config.task.desired_matrices()
+    task = config.task
+    a_d, b_d = task.desired_matrices()
+    beam = (dict(row=1, kp=task.beam_kp_n_m_per_rad, kd=task.beam_kd_n_m_s_per_rad,
+                 angle_sd_rad=task.beam_angle_noise_rad, rate_sd_rad_s=task.beam_rate_noise_rad_s)
+            if config.beam_feedback() else None)
     return LawParams.build(
         dt_s=config.trial.dt_s, nstep=config.trial.nstep, a_d=a_d, b_d=b_d,
-        q_task=np.array(config.task.q_task), target_force_n=config.task.target_force_n,
+        q_task=np.array(task.q_task), target_force_n=task.target_force_n,
         eta=config.consensus.eta, adjacency=config.adjacency(), q_d=process_cov(config),
-        measurement_var=config.noise.measurement_var, p0=np.array(config.estimation.p0))
+        measurement_var=config.noise.measurement_var, p0=np.array(config.estimation.p0),
+        jacobian=config.task_jacobian(), targets=config.task_targets(),
+        moment_bandwidth_ratio=task.moment_bandwidth_ratio, beam=beam)
 
 
 def _read_matrix(path: Path) -> np.ndarray:

@@ -167,6 +167,7 @@ class ApparatusIds:
         finger_qpos_adr: qpos index of each finger's slide joint (m, downward).
         beam_qpos_adr: qpos index of the beam hinge (rad, positive tilts B's end
             down).
+        beam_dof_adr: qvel index of the beam hinge (rad/s).
         beam_angle_adr: sensordata index of the `beam_angle` sensor (rad).
     """
 
@@ -175,6 +176,7 @@ class ApparatusIds:
     actuator_id: np.ndarray
     finger_qpos_adr: np.ndarray
     beam_qpos_adr: int
+    beam_dof_adr: int
     beam_angle_adr: int
 
     @classmethod
@@ -203,6 +205,7 @@ class ApparatusIds:
             actuator_id=per_finger(lambda n: model.actuator(n).id),
             finger_qpos_adr=per_finger(lambda n: model.joint(f"{n}_slide").qposadr[0]),
             beam_qpos_adr=int(model.joint("beam_hinge").qposadr[0]),
+            beam_dof_adr=int(model.joint("beam_hinge").dofadr[0]),
             beam_angle_adr=int(model.sensor("beam_angle").adr[0]),
         )
 
