@@ -9,6 +9,7 @@ import numpy as np
 from ipms_mj.analysis import AnalysisError, AnalysisSettings, summarize, summarize_chunks
 from ipms_mj.config import AnalysisConfig, Config
 from ipms_mj.trials import Trials
+from ipms_mj.two_task_summary import two_task_extra
 
 FAILED_KEY = "failed_trials_excluded"
 """Key of summary.json, beside the schema: ids of the failed trials left out."""
@@ -50,7 +51,8 @@ def summarize_chunks_with(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], n
 def summarize_trial_chunks(t: np.ndarray,
                            chunks: Iterable[tuple[Sequence[int], np.ndarray, np.ndarray]],
                            config: Config, *, agent_names: Sequence[str],
-                           jacobian: np.ndarray | None = None) -> dict:
+                           jacobian: np.ndarray | None = None,
+                           between_persons: bool = False) -> dict:
     """The ``summary.json`` dict of a batch read a chunk of trials at a time.
 
     One pass over `chunks`, one chunk in memory at a time
@@ -65,6 +67,8 @@ def summarize_trial_chunks(t: np.ndarray,
         ``task.target_force_n``).
       agent_names: (nagent,) finger names.
       jacobian: (m, nagent) task Jacobian; None for total force.
+      between_persons: add ``between_persons`` in any condition
+        (`two_task_summary.two_task_extra`; MOVING adds it anyway).
 
     Returns:
       The `ipms_mj.analysis.summarize` dict (schema keys and extras) plus `FAILED_KEY`.
@@ -88,7 +92,9 @@ def summarize_trial_chunks(t: np.ndarray,
     try:
         summary = summarize_chunks(t, kept(), config.analysis.settings(t),
                                    target_force_n=config.task.target_force_n,
-                                   jacobian=jacobian, agent_names=agent_names)
+                                   jacobian=jacobian, agent_names=agent_names,
+                                   extra=two_task_extra(config, agent_names,
+                                                        between_persons=between_persons))
     except AnalysisError as err:
         if seen and len(failed_ids) == seen:
             raise AnalysisError(f"all {seen} trials failed") from err
@@ -97,7 +103,7 @@ def summarize_trial_chunks(t: np.ndarray,
     return summary
 
 
-def summarize_trials(trials: Trials, config: Config) -> dict:
+def summarize_trials(trials: Trials, config: Config, *, between_persons: bool = False) -> dict:
     """The ``summary.json`` dict of a batch, with the config's ``analysis`` choices.
 
     Failed trials are left out, their ids under `FAILED_KEY`.
@@ -105,6 +111,7 @@ def summarize_trials(trials: Trials, config: Config) -> dict:
     Args:
       trials: the batch, forces (ntrial, nstep, nagent) in N.
       config: its configuration (``analysis`` section and ``task.target_force_n``).
+      between_persons: as `summarize_trial_chunks`.
 
     Returns:
       The `ipms_mj.analysis.summarize` dict (schema keys and extras) plus `FAILED_KEY`.
@@ -113,4 +120,5 @@ def summarize_trials(trials: Trials, config: Config) -> dict:
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
     """
     return summarize_trial_chunks(trials.t, [(trials.trial_index, trials.force, trials.failed)],
-                                  config, agent_names=trials.agent_names)
+                                  config, agent_names=trials.agent_names,
+                                  between_persons=between_persons)

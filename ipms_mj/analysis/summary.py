@@ -13,7 +13,7 @@ is NaN; dVz is ``None`` when dV sits exactly at a bound (dVz = +-inf).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -86,7 +86,7 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
                      settings: AnalysisSettings | None = None, *, target_force_n: float,
                      jacobian: np.ndarray | None = None,
                      agent_names: Sequence[str] | None = None, series: bool = False,
-                     **overrides) -> dict:
+                     extra: Callable[[Totals], dict] | None = None, **overrides) -> dict:
     """`summarize` of the concatenated chunks, in one pass, one chunk in memory at a time.
 
     Memory: one chunk plus O(steady samples x nagent + ntrial x nagent), not
@@ -102,10 +102,12 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
       jacobian: as `summarize`.
       agent_names: as `summarize`.
       series: as `summarize`.
+      extra: called with the totals; its keys are added to the summary
+        (`two_task.two_task_summary`); None: none.
       **overrides: as `summarize`.
 
     Returns:
-      The same dict as `summarize` on the concatenation.
+      The same dict as `summarize` on the concatenation (plus `extra`'s keys).
 
     Raises:
       AnalysisError: as `summarize`; bad settings before any chunk is read.
@@ -125,7 +127,8 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
         acc.add(ids, plan.filtered(force))
     if acc is None:
         raise AnalysisError("summarize needs at least 1 trials (ntrial >= 1), got 0")
-    return _summary(plan, sub, acc.totals("summarize"))
+    tot = acc.totals("summarize")
+    return {**_summary(plan, sub, tot), **(extra(tot) if extra else {})}
 
 
 def _checked_chunk(plan: Plan, number: int, trial_ids: Sequence[int],
