@@ -20,6 +20,7 @@ from ipms_mj.config import Config
 from ipms_mj.laws import law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
 from ipms_mj.streams import Noise, trial_generators
+from ipms_mj.task_signals import task_signals
 from ipms_mj.trials import Trials
 
 
@@ -167,6 +168,7 @@ def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chu
     signals["u_perp"] = arrays["u_perp"]
     extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON}
     extra["estimate_rate"] = arrays["estimate_rate"]
+    extra.update(task_signals(config, arrays["force"]))
     failed = chunk.failed_at >= 0
     return Trials(
         t=np.arange(nstep) * config.trial.dt_s,

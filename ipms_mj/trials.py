@@ -21,6 +21,8 @@ name               shape                      meaning
 ``trial_index``    (ntrial,)                  index of each trial in its batch (its seed stream)
 ``failed``         (ntrial,)                  True where the trial stopped early
 ``estimate_rate``  (ntrial, nstep, nagent)    Kalman estimate ydothat_i (posterior), N/s
+``task``           (ntrial, nstep, k)         task variables J y of ``force`` (run's J)
+``moment``         (ntrial, nstep)            moment l^T y of ``force``, N m (4 agents)
 =================  =========================  =====================================
 
 Plants may add their own signals (``beam_angle``, ``actuator_force``, ...) in

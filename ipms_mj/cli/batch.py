@@ -47,8 +47,8 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
                        help=f"zarr: {store.ZARR_NAME}, chunked, compressed, resumable "
                             f"(default); npz: one {store.NPZ_NAME}, all trials in memory")
     batch.add_argument("--signals", metavar="A,B,...",
-                       help="signals to store (zarr; default: all the plant returns; must "
-                            "include force)")
+                       help="signals to store (zarr; default: all the plant returns, "
+                            "task and moment included; must include force)")
     batch.add_argument("--dtype", choices=store.DTYPES, default="float64",
                        help="dtype of the stored signals (zarr; default: %(default)s)")
     batch.add_argument("--resume", action="store_true",

@@ -20,8 +20,9 @@ DTYPES = ("float64", "float32")
 PER_TRIAL_META = ("shares", "trial_index", "failed")
 """Per-trial arrays stored whatever the signals chosen (always in their own dtype)."""
 
-_OWN_AXIS = ("qpos",)
-"""Signals whose third axis is not the fingers but their own (``qpos``: the joints)."""
+_OWN_AXIS = ("qpos", "task")
+"""Signals whose third axis is not the fingers but their own (``qpos``: the joints,
+``task``: the task variables)."""
 
 
 @dataclasses.dataclass(frozen=True)
