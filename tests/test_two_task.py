@@ -136,3 +136,23 @@ def test_batch_summary_adds_the_keys_only_where_the_moment_is_a_task(settings, k
     assert set(got) - set(plain) == keys
     asked = summarize_trial_chunks(t, chunk, cfg, agent_names=NAMES, between_persons=True)
     assert "between_persons" in asked
+
+
+def test_compare_rows_and_reproduce_tables_carry_the_between_person_block():
+    from ipms_mj.compare import study_tables  # noqa: PLC0415
+    from ipms_mj.compare.moving import between_persons_markdown, two_task_rows  # noqa: PLC0415
+
+    cfg = make_config("trial.duration_s=5", "trial.control_rate_hz=200",
+                      "analysis.steady_s=[3, 5]", "analysis.transient_s=[1, 3]",
+                      "analysis.filter_hz=0")
+    t, force = _planted()
+    summary = summarize_trial_chunks(t, [(np.arange(8), force, np.zeros(8, dtype=bool))], cfg,
+                                     agent_names=NAMES, between_persons=True)
+    rows = {name: value for name, _, value in two_task_rows(summary)}
+    assert_allclose(rows["persons trial_means cov(F_A, F_B)"], -1.0, rtol=RTOL)
+    assert_allclose(rows["dV force_moment across_trials"], 2 / 3, rtol=RTOL)
+    tables = study_tables(summary)
+    assert "ucm_force_moment" not in tables  # FIXED, total law: the moment is no task
+    lines = between_persons_markdown({"ideal": tables, "apparatus": tables})
+    assert "| ideal | trial_means | -1 | -0.500 | 0.889 | 0.000 | 0.667 |" in lines
+    assert two_task_rows({}) == [] and between_persons_markdown({"ideal": {}}) == []

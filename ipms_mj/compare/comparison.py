@@ -13,6 +13,7 @@ from ipms_mj.atomic import write_json, write_text
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.between import BetweenPlants
 from ipms_mj.compare.checks import check_config
+from ipms_mj.compare.moving import two_task_rows
 from ipms_mj.config import Config
 from ipms_mj.engine import Progress, run_trials
 from ipms_mj.runner import Plant
@@ -123,7 +124,7 @@ def _ideal(config: Config, *, ntrial: int, seed: int, progress: Progress | None,
     """The ideal plant's trials of `config` and their summary (the first half of `compare`)."""
     ideal = run_trials(config, ntrial=ntrial, seed=seed, plant=Plant.IDEAL, progress=progress,
                        client=client)
-    return ideal, summarize_trials(ideal, config)
+    return ideal, summarize_trials(ideal, config, between_persons=True)
 
 
 def _compare_with(config: Config, ideal: tuple[Trials, dict], *, ntrial: int, seed: int,
@@ -133,7 +134,8 @@ def _compare_with(config: Config, ideal: tuple[Trials, dict], *, ntrial: int, se
     app = run_trials(config, ntrial=ntrial, seed=seed, plant=Plant.APPARATUS, threads=threads,
                      progress=progress, client=client)
     return Comparison(config=config, seed=seed, ideal=ideal[0], apparatus=app,
-                      summaries={"ideal": ideal[1], "apparatus": summarize_trials(app, config)},
+                      summaries={"ideal": ideal[1],
+                                 "apparatus": summarize_trials(app, config, between_persons=True)},
                       between=BetweenPlants.of(ideal[0], app, config.analysis))
 
 
@@ -169,7 +171,7 @@ def _analysis_rows(summary: Mapping[str, Any]) -> list[tuple[str, str, float | N
     names = names or [f"f{i}" for i in range(len(c_m))]
     rows += [(f"C_m[{names[i]}, {names[j]}]", "N^2", c_m[i][j])
              for i in range(len(c_m)) for j in range(i, len(c_m))]
-    return rows
+    return rows + two_task_rows(summary)
 
 
 def _comparison_markdown(cmp: Comparison) -> str:

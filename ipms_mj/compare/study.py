@@ -10,6 +10,7 @@ from ipms_mj.apparatus_params import Condition
 from ipms_mj.batch_summary import FAILED_KEY, summarize_trials
 from ipms_mj.compare.checks import check_config
 from ipms_mj.compare.comparison import PLANTS, Progress, compare_units
+from ipms_mj.compare.moving import between_persons_markdown, two_task_tables
 from ipms_mj.compare.paper_entries import Predictions, paper_entries
 from ipms_mj.compare.side_by_side import side_by_side_markdown
 from ipms_mj.config import Config, ConfigError
@@ -34,14 +35,15 @@ def study_tables(summary: Mapping[str, Any]) -> dict[str, Any]:
       ``n_trials`` analysed, ``rmse`` {mean, se (N), team_output}, ``pca``
       {explained_variance_pct (%), angle_deg (deg), per PC}, ``ucm``
       {across_trials, pooled: {v_ucm, v_ort, v_tot (N^2), dv, dvz}}, the
-      failed trials left out and the outliers dropped: the summary's own numbers.
+      failed trials left out and the outliers dropped: the summary's own numbers;
+      ``between_persons`` (and ``ucm_force_moment``) where the summary has them.
     """
     tables = {key: summary[key] for key in TABLE_KEYS}
     tables["rmse"] = {"mean": summary["rmse"]["mean"], "se": summary["rmse"]["se"],
                       "team_output": summary["settings"]["team_output"]}
     outliers = summary["trials"]["outliers"]
     tables["outliers_dropped"] = outliers["trial_ids"] if outliers["dropped"] else []
-    return tables
+    return {**tables, **two_task_tables(summary)}
 
 
 def _check_study(config: Config) -> None:
@@ -91,7 +93,7 @@ def reproduce(config: Config, *, ntrial: int = 182, seed: int = 0, threads: int 
         start = time.perf_counter()
         trials = run_trials(config, ntrial=ntrial, seed=seed, plant=plant, threads=threads,
                             progress=progress, client=client)
-        summaries[plant.value] = summarize_trials(trials, config)
+        summaries[plant.value] = summarize_trials(trials, config, between_persons=True)
         plants[plant.value] = study_tables(summaries[plant.value])
         del trials  # free this batch before the next plant allocates its own
         wall_s[plant.value] = time.perf_counter() - start
@@ -152,4 +154,5 @@ def reproduce_markdown(result: Mapping[str, Any]) -> str:
                 f"{ucm['dvz']:.3f}"
             lines.append(f"| {name} | {mode} | {ucm['v_ucm']:.4g} | {ucm['v_ort']:.4g} | "
                          f"{ucm['v_tot']:.4g} | {ucm['dv']:.3f} | {dvz} |")
-    return "\n".join(lines) + "\n"
+    moving = between_persons_markdown(plants)
+    return "\n".join(lines + ([""] + moving if moving else [])) + "\n"
