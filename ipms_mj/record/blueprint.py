@@ -4,7 +4,8 @@ Per recorded trial: the apparatus in 3D on the left (with a model), and on the
 right, top to bottom, the team's average against the desired response and the
 target; one tab per finger with its true, measured and estimated force; the
 task-level and consensus commands of all fingers; and tabs for the synergy
-components, the shares and the beam angle. Several trials of a plant are tabs
+components, the shares, the moment about the fulcrum against its target and
+the beam angle. Several trials of a plant are tabs
 of their own; several plants (e.g. ``ideal/`` and ``apparatus/``) are tabs at
 the top, each holding its trials. The time panel starts collapsed (time bar
 only) on ``sim_time``; the blueprint and selection panels start collapsed.
@@ -31,16 +32,18 @@ class PlantLayout:
       eye: camera of the 3D views (`apparatus.eye_controls`); None when the
         plant is not logged in 3D (no 3D view).
       with_beam: whether the plant logs a beam angle.
+      with_moment: whether the plant logs the moment about the fulcrum.
     """
 
     name: str | None
     trials: tuple[TrialPaths, ...]
     eye: rrb.EyeControls3D | None
     with_beam: bool
+    with_moment: bool = False
 
 
-def _trial_views(paths: TrialPaths, *, eye: rrb.EyeControls3D | None, with_beam: bool
-                 ) -> rrb.Container:
+def _trial_views(paths: TrialPaths, *, eye: rrb.EyeControls3D | None, with_beam: bool,
+                 with_moment: bool = False) -> rrb.Container:
     names = paths.agent_names
     forces = rrb.Tabs(*[
         rrb.TimeSeriesView(origin=paths.finger_forces(name), name=f"{name} force (N)")
@@ -54,6 +57,8 @@ def _trial_views(paths: TrialPaths, *, eye: rrb.EyeControls3D | None, with_beam:
         rrb.TimeSeriesView(origin=paths.root, name="shares",
                            contents=[paths.share(name) for name in names]),
     ]
+    if with_moment:
+        extras.append(rrb.TimeSeriesView(origin=paths.moment(), name="moment, target 0 (N m)"))
     if with_beam:
         extras.append(rrb.TimeSeriesView(origin=paths.beam_angle, name="beam angle (rad)"))
     plots = rrb.Vertical(
@@ -68,7 +73,8 @@ def _trial_views(paths: TrialPaths, *, eye: rrb.EyeControls3D | None, with_beam:
 
 
 def _plant_views(plant: PlantLayout) -> rrb.Container:
-    views = [_trial_views(p, eye=plant.eye, with_beam=plant.with_beam) for p in plant.trials]
+    views = [_trial_views(p, eye=plant.eye, with_beam=plant.with_beam,
+                          with_moment=plant.with_moment) for p in plant.trials]
     return views[0] if len(views) == 1 else rrb.Tabs(*views, name=plant.name)
 
 

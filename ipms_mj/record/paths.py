@@ -13,6 +13,7 @@ path (below the trial root)                        what
 ``team/{average,desired,target}``                  (1/N) sum_i y_i, y_d, y_t, N
 ``synergy/{ucm,ort}``                              per-sample UCM (N^2) and ORT (N) components
 ``apparatus/beam_angle``                           beam angle, rad (when the plant reports it)
+``task/moment/{moment,target}``                    moment about the fulcrum and its target 0, N m
 ``apparatus/bodies/<body>``                        body poses (3D, with a model)
 ``apparatus/visual_geometries/<body>/<geom>``      static geometry (3D, with a model)
 ``apparatus/forces/<name>``                        force arrow at finger <name>'s pad (3D)
@@ -31,6 +32,8 @@ TEAM_KINDS = ("average", "desired", "target")
 """Leaves of ``team``."""
 SYNERGY_KINDS = ("ucm", "ort")
 """Leaves of ``synergy``."""
+MOMENT_KINDS = ("moment", "target")
+"""Leaves of ``task/moment``."""
 
 
 def clean_prefix(prefix: str) -> str:
@@ -98,15 +101,20 @@ class TrialPaths:
         """``apparatus/beam_angle``."""
         return f"{self.apparatus}/beam_angle"
 
+    def moment(self, kind: str = "") -> str:
+        """``task/moment/<kind>`` (kind in `MOMENT_KINDS`), or ``task/moment`` itself."""
+        return f"{self.root}/task/moment/{kind}" if kind else f"{self.root}/task/moment"
+
     def pad_force(self, name: str) -> str:
         """``apparatus/forces/<name>``, the arrow at finger `name`'s pad."""
         return f"{self.apparatus}/forces/{name}"
 
-    def series(self, *, beam_angle: bool) -> tuple[str, ...]:
+    def series(self, *, beam_angle: bool, moment: bool = False) -> tuple[str, ...]:
         """Every scalar time series of the trial, in logging order.
 
         Args:
           beam_angle: whether the plant reports a beam angle.
+          moment: whether the trials carry the moment about the fulcrum.
         """
         paths = []
         for name in self.agent_names:
@@ -117,4 +125,6 @@ class TrialPaths:
         paths += [self.synergy(kind) for kind in SYNERGY_KINDS]
         if beam_angle:
             paths.append(self.beam_angle)
+        if moment:
+            paths += [self.moment(kind) for kind in MOMENT_KINDS]
         return tuple(paths)

@@ -146,7 +146,7 @@ def _plan(part: PlantPart, *, display_rate_hz: float, steady_window_s: tuple[flo
         trials=tuple(TrialPaths.of(part.prefix, trials.trial_index[row], trials.agent_names)
                      for row in rows),
         eye=None if model is None else eye_controls(model),
-        with_beam="beam_angle" in trials.extra)
+        with_beam="beam_angle" in trials.extra, with_moment="moment" in trials.extra)
     pad_force = trials.measured if part.pad_force is None else np.asarray(part.pad_force)
     return _Plan(part=part, rows=rows, layout=layout, synergy=synergy, site_ids=site_ids,
                  pad_force=pad_force, frames=display_frames(trials.t, display_rate_hz))

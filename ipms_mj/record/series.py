@@ -1,4 +1,4 @@
-"""Time series of one trial: forces, commands, shares, team, synergy, beam angle.
+"""Time series of one trial: forces, commands, shares, team, synergy, beam angle, moment.
 
 Every series is one `rr.send_columns` call of `rr.Scalars` on ``sim_time``,
 with its line style (name, colour, width) logged once as static
@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from ipms_mj.record.moment import log_moment
 from ipms_mj.record.paths import COMMAND_KINDS, SYNERGY_KINDS, TrialPaths
 from ipms_mj.trials import Trials
 
@@ -97,3 +98,4 @@ def log_series(
     if "beam_angle" in trials.extra:
         _style(rec, paths.beam_angle, "beam angle", *_BEAM_STYLE)
         _send(rec, paths.beam_angle, time, trials.extra["beam_angle"][row])
+    log_moment(rec, paths, trials, row, time=time, ends=ends)
