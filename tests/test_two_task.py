@@ -156,3 +156,30 @@ def test_compare_rows_and_reproduce_tables_carry_the_between_person_block():
     lines = between_persons_markdown({"ideal": tables, "apparatus": tables})
     assert "| ideal | trial_means | -1 | -0.500 | 0.889 | 0.000 | 0.667 |" in lines
     assert two_task_rows({}) == [] and between_persons_markdown({"ideal": {}}) == []
+
+
+def test_jackknife_downdates_equal_recomputing_without_each_trial():
+    from ipms_mj.analysis.jackknife import (  # noqa: PLC0415
+        jackknife,
+        leave_one_out,
+        two_task_statistic,
+    )
+
+    rng = np.random.default_rng(9)
+    steady = rng.normal(size=(6, 50, 4)) + rng.normal(size=(6, 1, 4))
+    loo = leave_one_out(steady)
+    for k in range(6):
+        rest = np.delete(steady, k, axis=0)
+        dev = rest - rest.mean(axis=0)
+        across = np.einsum("kji,kjl->il", dev, dev) / (50 * 4)
+        # Downdate vs recomputation: the same sums in another order, ~1e-15 relative.
+        assert_allclose(loo["across_trials"][1][k], across, rtol=1e-10, atol=1e-12)
+        assert_allclose(loo["trial_means"][1][k], np.cov(rest.mean(axis=1).T), rtol=1e-10,
+                        atol=1e-12)
+    got = jackknife(steady, two_task_statistic(ARMS))
+    stat = two_task_statistic(ARMS)
+    thetas = np.array([stat(np.cov(np.delete(steady, k, 0).mean(axis=1).T))["cov_ab_n2"]
+                       for k in range(6)])
+    assert_allclose(got["trial_means"]["cov_ab_n2"]["sd"],
+                    np.sqrt(5 / 6 * np.sum((thetas - thetas.mean()) ** 2)), rtol=1e-9)
+    assert got["trial_means"]["cov_ab_n2"]["value"] == stat(loo["trial_means"][0])["cov_ab_n2"]
