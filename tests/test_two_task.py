@@ -183,3 +183,21 @@ def test_jackknife_downdates_equal_recomputing_without_each_trial():
     assert_allclose(got["trial_means"]["cov_ab_n2"]["sd"],
                     np.sqrt(5 / 6 * np.sum((thetas - thetas.mean()) ** 2)), rtol=1e-9)
     assert got["trial_means"]["cov_ab_n2"]["value"] == stat(loo["trial_means"][0])["cov_ab_n2"]
+
+
+def test_compare_in_moving_with_the_two_task_law_puts_both_plants_side_by_side(tmp_path):
+    import json  # noqa: PLC0415
+
+    from ipms_mj import cli  # noqa: PLC0415
+
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", "--trials", "3", "--no-rrd", "--out", str(out),
+                     "--set", "trial.duration_s=1", "trial.control_rate_hz=200",
+                     "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]",
+                     "--set", "apparatus.condition=moving",
+                     "--set", "task.jacobian=force_moment"]) == 0
+    got = json.loads((out / "compare.json").read_text())
+    for plant in ("ideal", "apparatus"):
+        assert got[plant]["ucm_force_moment"]["across_trials"]["dv"] is not None
+        assert got[plant]["between_persons"]["persons"]["a"] == ["a_index", "a_middle"]
+    assert "| persons trial_means cov(F_A, F_B) | N^2 |" in (out / "compare.md").read_text()

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from ipms_mj.record.moment import log_moment
-from ipms_mj.record.paths import COMMAND_KINDS, SYNERGY_KINDS, TrialPaths
+from ipms_mj.record.paths import COMMAND_KINDS, MOMENT_KINDS, SYNERGY_KINDS, TrialPaths
 from ipms_mj.trials import Trials
 
 _PALETTE = (
@@ -31,6 +30,9 @@ _TEAM_STYLE = {"average": ((240, 240, 240), 2.0), "desired": ((255, 127, 14), 1.
                "target": ((214, 39, 40), 1.0)}
 _SYNERGY_STYLE = {"ucm": ((44, 160, 44), 1.0), "ort": ((214, 39, 40), 1.0)}
 _BEAM_STYLE = ((23, 190, 207), 1.5)
+_MOMENT_STYLE = {"moment": ((148, 103, 189), 1.5), "target": ((214, 39, 40), 1.0)}
+MOMENT_TARGET_N_M = 0.0
+"""Target of the moment about the fulcrum, N m: the beam level."""
 
 
 def finger_color(index: int) -> tuple[int, int, int]:
@@ -98,4 +100,8 @@ def log_series(
     if "beam_angle" in trials.extra:
         _style(rec, paths.beam_angle, "beam angle", *_BEAM_STYLE)
         _send(rec, paths.beam_angle, time, trials.extra["beam_angle"][row])
-    log_moment(rec, paths, trials, row, time=time, ends=ends)
+    if "moment" in trials.extra:  # l^T y (N m, `ipms_mj.task_signals`) against its target
+        moment = {"moment": trials.extra["moment"][row], "target": np.full(2, MOMENT_TARGET_N_M)}
+        for kind in MOMENT_KINDS:
+            _style(rec, paths.moment(kind), f"moment {kind}", *_MOMENT_STYLE[kind])
+            _send(rec, paths.moment(kind), ends if kind == "target" else time, moment[kind])
