@@ -313,7 +313,7 @@ def test_a_viewer_that_went_away_costs_a_warning_not_the_file(tmp_path, receiver
         record_trials(path, trials, live=view)
     print(f"gave up after {time.monotonic() - start:.1f} s")
     assert set(scalars(path)) == {f"/{p}" for p in TrialPaths.of("", 0, trials.agent_names)
-                                  .series(beam_angle=False)}  # complete, readable
+                                  .series(beam_angle=False, moment=True)}  # complete
 
 
 def test_a_served_proxy_takes_the_callers_recording_id(tmp_path, monkeypatch):
