@@ -32,7 +32,8 @@ _SYNERGY_STYLE = {"ucm": ((44, 160, 44), 1.0), "ort": ((214, 39, 40), 1.0)}
 _BEAM_STYLE = ((23, 190, 207), 1.5)
 _MOMENT_STYLE = {"moment": ((148, 103, 189), 1.5), "target": ((214, 39, 40), 1.0)}
 MOMENT_TARGET_N_M = 0.0
-"""Target of the moment about the fulcrum, N m: the beam level."""
+"""Target of the moment about the fulcrum drawn without beam feedback, N m: the beam level
+(the default ``task.targets``; with beam feedback the trials' ``moment_target`` is drawn)."""
 
 
 def finger_color(index: int) -> tuple[int, int, int]:
@@ -101,7 +102,8 @@ def log_series(
         _style(rec, paths.beam_angle, "beam angle", *_BEAM_STYLE)
         _send(rec, paths.beam_angle, time, trials.extra["beam_angle"][row])
     if "moment" in trials.extra:  # l^T y (N m, `ipms_mj.task_signals`) against its target
-        moment = {"moment": trials.extra["moment"][row], "target": np.full(2, MOMENT_TARGET_N_M)}
-        for kind in MOMENT_KINDS:
+        fed = "moment_target" in trials.extra  # the beam feedback's target, at every sample
+        target = trials.extra["moment_target"][row] if fed else np.full(2, MOMENT_TARGET_N_M)
+        for kind, values in zip(MOMENT_KINDS, (trials.extra["moment"][row], target), strict=True):
             _style(rec, paths.moment(kind), f"moment {kind}", *_MOMENT_STYLE[kind])
-            _send(rec, paths.moment(kind), ends if kind == "target" else time, moment[kind])
+            _send(rec, paths.moment(kind), time if kind == "moment" or fed else ends, values)
