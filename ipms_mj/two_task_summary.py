@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 
 from controllers import task_space
 from ipms_mj.analysis.accumulate import Totals
-from ipms_mj.analysis.two_task import two_task_summary
+from ipms_mj.analysis.two_task import two_task_keys
 from ipms_mj.apparatus_params import Condition
 from ipms_mj.config import Config
 
@@ -40,5 +40,5 @@ def two_task_extra(config: Config, agent_names: Sequence[str], *,
     moving = moment_is_a_task(config)
     if len(agent_names) != len(arms) or not (moving or between_persons):
         return None
-    return lambda tot: two_task_summary(tot, arms, agent_names, force_moment=moving,
+    return lambda tot: two_task_keys(tot, arms, agent_names, force_moment=moving,
                                         persons_block=True)

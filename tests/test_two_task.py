@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 from scipy.linalg import hadamard
 
 from ipms_mj.analysis import step_response, summarize, summarize_chunks
-from ipms_mj.analysis.two_task import persons, two_task_summary
+from ipms_mj.analysis.two_task import persons, two_task_keys
 from ipms_mj.batch_summary import summarize_trial_chunks
 
 FS_HZ = 200.0
@@ -45,7 +45,7 @@ def _planted(ntrial=8, nstep=1001):
 
 
 def _extra(tot):
-    return two_task_summary(tot, ARMS, NAMES, force_moment=True, persons_block=True)
+    return two_task_keys(tot, ARMS, NAMES, force_moment=True, persons_block=True)
 
 
 def _run(force, t, size=None, **kw):

@@ -103,7 +103,7 @@ def summarize_chunks(t: np.ndarray, chunks: Iterable[tuple[Sequence[int], np.nda
       agent_names: as `summarize`.
       series: as `summarize`.
       extra: called with the totals; its keys are added to the summary
-        (`two_task.two_task_summary`); None: none.
+        (`two_task.two_task_keys`); None: none.
       **overrides: as `summarize`.
 
     Returns:

@@ -87,7 +87,7 @@ def ucm_of(tot: Totals, sub: Subspaces) -> dict[str, dict]:
             for mode, cov in _covariances(tot).items()}
 
 
-def two_task_summary(tot: Totals, lever_arms_m: Sequence[float], agent_names: Sequence[str],
+def two_task_keys(tot: Totals, lever_arms_m: Sequence[float], agent_names: Sequence[str],
                      *, force_moment: bool, persons_block: bool) -> dict:
     """Extra summary keys of a seesaw's two tasks, from a summary's totals.
 
