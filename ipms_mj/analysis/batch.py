@@ -16,6 +16,7 @@ import numpy as np
 from ipms_mj.analysis.errors import AnalysisError
 from ipms_mj.analysis.settings import AnalysisConfig
 from ipms_mj.analysis.summary import summarize_chunks
+from ipms_mj.analysis.two_task import two_task_extra
 from ipms_mj.trials import Trials
 
 FAILED_KEY = "failed_trials_excluded"
@@ -25,6 +26,11 @@ FAILED_KEY = "failed_trials_excluded"
 class _Task(Protocol):
     @property
     def target_force_n(self) -> float: ...
+
+
+class _Apparatus(Protocol):
+    @property
+    def pad_positions_m(self) -> Sequence[float]: ...
 
 
 class BatchConfig(Protocol):
@@ -40,11 +46,21 @@ class BatchConfig(Protocol):
         """The ``[task]`` section: ``target_force_n``, the per-finger target, N."""
         ...
 
+    @property
+    def apparatus(self) -> _Apparatus:
+        """The ``[apparatus]`` section: ``pad_positions_m``, the pads' lever arms, m."""
+        ...
+
+    def moment_is_a_task(self) -> bool:
+        """Whether the moment about the fulcrum is a task of the run."""
+        ...
+
 
 def summarize_trial_chunks(t: np.ndarray,
                            chunks: Iterable[tuple[Sequence[int], np.ndarray, np.ndarray]],
                            config: BatchConfig, *, agent_names: Sequence[str],
-                           jacobian: np.ndarray | None = None) -> dict:
+                           jacobian: np.ndarray | None = None,
+                           between_persons: bool = False) -> dict:
     """The ``summary.json`` dict of a batch read a chunk of trials at a time.
 
     One pass over `chunks`, one chunk in memory at a time (`summarize_chunks`);
@@ -59,6 +75,8 @@ def summarize_trial_chunks(t: np.ndarray,
         ``task.target_force_n``).
       agent_names: (nagent,) finger names.
       jacobian: (m, nagent) task Jacobian; None for total force.
+      between_persons: add ``between_persons`` in any condition
+        (`two_task.two_task_extra`; MOVING adds it anyway).
 
     Returns:
       The `summarize` dict (schema keys and extras) plus `FAILED_KEY`.
@@ -82,7 +100,11 @@ def summarize_trial_chunks(t: np.ndarray,
     try:
         summary = summarize_chunks(t, kept(), config.analysis.settings(t),
                                    target_force_n=config.task.target_force_n,
-                                   jacobian=jacobian, agent_names=agent_names)
+                                   jacobian=jacobian, agent_names=agent_names,
+                                   extra=two_task_extra(
+                                       config.apparatus.pad_positions_m, agent_names,
+                                       moment_is_a_task=config.moment_is_a_task(),
+                                       between_persons=between_persons))
     except AnalysisError as err:
         if seen and len(failed_ids) == seen:
             raise AnalysisError(f"all {seen} trials failed") from err
@@ -91,7 +113,8 @@ def summarize_trial_chunks(t: np.ndarray,
     return summary
 
 
-def summarize_trials(trials: Trials, config: BatchConfig) -> dict:
+def summarize_trials(trials: Trials, config: BatchConfig, *,
+                     between_persons: bool = False) -> dict:
     """The ``summary.json`` dict of a batch, with the config's ``analysis`` choices.
 
     Failed trials are left out, their ids under `FAILED_KEY`.
@@ -99,6 +122,7 @@ def summarize_trials(trials: Trials, config: BatchConfig) -> dict:
     Args:
       trials: the batch, forces (ntrial, nstep, nagent) in N.
       config: its configuration (``analysis`` section and ``task.target_force_n``).
+      between_persons: as `summarize_trial_chunks`.
 
     Returns:
       The `summarize` dict (schema keys and extras) plus `FAILED_KEY`.
@@ -107,4 +131,5 @@ def summarize_trials(trials: Trials, config: BatchConfig) -> dict:
       AnalysisError: if the analyses cannot run, e.g. every trial failed.
     """
     return summarize_trial_chunks(trials.t, [(trials.trial_index, trials.force, trials.failed)],
-                                  config, agent_names=trials.agent_names)
+                                  config, agent_names=trials.agent_names,
+                                  between_persons=between_persons)

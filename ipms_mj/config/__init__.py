@@ -245,6 +245,11 @@ class Config:
                                     self.task.target_force_n)
         return None if cons is None or cons.only_sum else cons
 
+    def moment_is_a_task(self) -> bool:
+        """Whether the moment about the fulcrum is a task: MOVING, or the force_moment law."""
+        return (self.apparatus.condition is Condition.MOVING
+                or self.task.jacobian == task_space.FORCE_MOMENT)
+
     def beam_feedback(self) -> bool:
         """Whether the agents see the beam: task.beam_feedback, "force_moment", MOVING."""
         return (self.task.beam_feedback and self.task.jacobian == task_space.FORCE_MOMENT

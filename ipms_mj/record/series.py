@@ -1,4 +1,4 @@
-"""Time series of one trial: forces, commands, shares, team, synergy, beam angle.
+"""Time series of one trial: forces, commands, shares, team, synergy, beam angle, moment.
 
 Every series is one `rr.send_columns` call of `rr.Scalars` on ``sim_time``,
 with its line style (name, colour, width) logged once as static
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from ipms_mj.record.paths import COMMAND_KINDS, SYNERGY_KINDS, TrialPaths
+from ipms_mj.record.paths import COMMAND_KINDS, MOMENT_KINDS, SYNERGY_KINDS, TrialPaths
 from ipms_mj.trials import Trials
 
 _PALETTE = (
@@ -30,6 +30,10 @@ _TEAM_STYLE = {"average": ((240, 240, 240), 2.0), "desired": ((255, 127, 14), 1.
                "target": ((214, 39, 40), 1.0)}
 _SYNERGY_STYLE = {"ucm": ((44, 160, 44), 1.0), "ort": ((214, 39, 40), 1.0)}
 _BEAM_STYLE = ((23, 190, 207), 1.5)
+_MOMENT_STYLE = {"moment": ((148, 103, 189), 1.5), "target": ((214, 39, 40), 1.0)}
+MOMENT_TARGET_N_M = 0.0
+"""Target of the moment about the fulcrum drawn without beam feedback, N m: the beam level
+(the default ``task.targets``; with beam feedback the trials' ``moment_target`` is drawn)."""
 
 
 def finger_color(index: int) -> tuple[int, int, int]:
@@ -97,3 +101,9 @@ def log_series(
     if "beam_angle" in trials.extra:
         _style(rec, paths.beam_angle, "beam angle", *_BEAM_STYLE)
         _send(rec, paths.beam_angle, time, trials.extra["beam_angle"][row])
+    if "moment" in trials.extra:  # l^T y (N m, `ipms_mj.runner.task_signals`) against its target
+        fed = "moment_target" in trials.extra  # the beam feedback's target, at every sample
+        target = trials.extra["moment_target"][row] if fed else np.full(2, MOMENT_TARGET_N_M)
+        for kind, values in zip(MOMENT_KINDS, (trials.extra["moment"][row], target), strict=True):
+            _style(rec, paths.moment(kind), f"moment {kind}", *_MOMENT_STYLE[kind])
+            _send(rec, paths.moment(kind), time if kind == "moment" or fed else ends, values)

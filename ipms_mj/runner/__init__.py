@@ -20,6 +20,7 @@ from controllers import shares as shares_mod
 from ipms_mj.config import Config, law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
 from ipms_mj.plants.streams import Noise, beam_generator, trial_generators
+from ipms_mj.runner.task_signals import task_signals
 from ipms_mj.trials import Trials
 
 
@@ -176,6 +177,7 @@ def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chu
     signals["u_perp"] = arrays["u_perp"]
     extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON}
     extra["estimate_rate"] = arrays["estimate_rate"]
+    extra.update(task_signals(config, arrays["force"]))
     failed = chunk.failed_at >= 0
     return Trials(
         t=np.arange(nstep) * config.trial.dt_s,
