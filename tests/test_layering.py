@@ -16,26 +16,29 @@ def _importing(pattern: str) -> set[str]:
     return {str(p.relative_to(ROOT)) for p in PACKAGE_FILES if regex.search(p.read_text())}
 
 
-def test_controllers_import_neither_mujoco_nor_ipms_mj():
-    code = ("import sys, controllers.law, controllers.graphs, controllers.consensus, "
-            "controllers.estimation, controllers.task_level, controllers.checks, "
-            "controllers.settings, controllers.shares, controllers.task_space; "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mujoco', 'ipms_mj')); "
-            "print(bad); sys.exit(bool(bad))")
-    result = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+def _loaded_after(imports: str, bad: str) -> str:
+    """Modules matching the expression `bad` (of m) loaded by a fresh ``import <imports>``."""
+    code = (f"import sys, {imports}; "
+            f"print(sorted(m for m in sys.modules if {bad}))")
+    result = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                             text=True)
-    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout.strip()
+
+
+def test_controllers_import_neither_mujoco_nor_ipms_mj():
+    loaded = _loaded_after("controllers.law, controllers.graphs, controllers.consensus, "
+                           "controllers.estimation, controllers.task_level, controllers.checks, "
+                           "controllers.settings, controllers.shares, controllers.task_space, "
+                           "controllers.feasible, controllers.beam",
+                           "m.split('.')[0] in ('mujoco', 'ipms_mj')")
+    assert loaded == "[]", loaded
 
 
 def test_the_config_holds_the_apparatus_params_without_mujoco():
     """config composes plants/params.py; plants/__init__ must stay light for that."""
-    code = ("import sys, ipms_mj.config; "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'mujoco' "
-            "or m in ('ipms_mj.plants.apparatus', 'ipms_mj.plants.mjcf')); "
-            "print(bad); sys.exit(bool(bad))")
-    result = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
-                            text=True)
-    assert result.returncode == 0, result.stdout + result.stderr
+    loaded = _loaded_after("ipms_mj.config", "m.split('.')[0] == 'mujoco' or m in "
+                           "('ipms_mj.plants.apparatus', 'ipms_mj.plants.mjcf')")
+    assert loaded == "[]", loaded
 
 
 def test_only_record_imports_rerun():
