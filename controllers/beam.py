@@ -58,6 +58,9 @@ class BeamFeedback:
       kd_n_m_s_per_rad: derivative gain.
       angle_sd_rad: SD of the measured angle's noise, per sample.
       rate_sd_rad_s: SD of the measured rate's noise, per sample.
+      observer_intensity: q of the beam observer's disturbance, N^2 m^2 / s
+        (`controllers.beam_observer`), or None: no observer (the PD on the
+        raw measurements, the moment's estimate the forces' alone).
       packed: (13,) [row, kp, kd, Phi (4, row-major), Gamma (2), gamma_d,
         (1/2) B^T P_c (2), r_t] (`controllers.kernels.beam_target_trial`).
     """
@@ -67,14 +70,15 @@ class BeamFeedback:
     kd_n_m_s_per_rad: float
     angle_sd_rad: float
     rate_sd_rad_s: float
+    observer_intensity: float | None
     packed: np.ndarray
 
     @classmethod
     def build(cls, row: int, law: TaskLaw, a_d: np.ndarray, b_d: np.ndarray, dt_s: float, *,  # noqa: PLR0913
               target: float, kp: float, kd: float, angle_sd_rad: float,
-              rate_sd_rad_s: float) -> BeamFeedback:
+              rate_sd_rad_s: float, observer_intensity: float | None = None) -> BeamFeedback:
         """The feedback onto row `row` (its task law, desired (A_d, B_d) and target r_t)."""
         phi, gamma = desired_step(a_d, b_d, dt_s)
         packed = np.concatenate([[row, kp, kd], phi.ravel(), gamma, [law.gamma_d],
                                  0.5 * law.p_c[1], [target]])
-        return cls(row, kp, kd, angle_sd_rad, rate_sd_rad_s, packed)
+        return cls(row, kp, kd, angle_sd_rad, rate_sd_rad_s, observer_intensity, packed)

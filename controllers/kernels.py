@@ -109,6 +109,43 @@ def beam_target_trial(beam, angle_rad, rate_rad_s, desired, offset_k):
 
 
 @numba.njit(cache=True, inline="always")
+def beam_observe_trial(observer, angle_rad, rate_rad_s, state):
+    """The beam observer's update: the prior [theta, omega, d, ddot] becomes the posterior.
+
+    x+ = x- + L [angle - theta-, rate - omega-] (`controllers.beam_observer`).
+
+    Args:
+      observer: (30 + N,) `controllers.beam_observer.Observer.packed`.
+      angle_rad: measured beam angle, rad.
+      rate_rad_s: measured beam rate, rad/s.
+      state: (4,) [theta (rad), omega (rad/s), d (N m), ddot (N m/s)], in and out.
+    """
+    d_angle, d_rate = angle_rad - state[0], rate_rad_s - state[1]
+    for i in range(4):
+        state[i] += observer[22 + 2 * i] * d_angle + observer[23 + 2 * i] * d_rate
+
+
+@numba.njit(cache=True, inline="always")
+def beam_predict_trial(observer, post, state):
+    """The beam observer's prediction to the next sample: x <- Phi x + Gamma M_hat, in place.
+
+    Args:
+      observer: (30 + N,) `controllers.beam_observer.Observer.packed`.
+      post: (2, 1, N) this sample's posterior force estimates; M_hat = l . y_hat, N m.
+      state: (4,) the posterior [theta, omega, d, ddot], in; the next prior, out.
+    """
+    n = post.shape[2]
+    moment = 0.0
+    for i in range(n):
+        moment += observer[30 + i] * post[0, 0, i]
+    x0, x1, x2, x3 = state[0], state[1], state[2], state[3]
+    for i in range(4):
+        state[i] = (observer[2 + 4 * i] * x0 + observer[3 + 4 * i] * x1
+                    + observer[4 + 4 * i] * x2 + observer[5 + 4 * i] * x3
+                    + observer[18 + i] * moment)
+
+
+@numba.njit(cache=True, inline="always")
 def propagate_trial(row, z_in, u, dt_s, z_out):
     """`propagate` of trial row `row` alone (the arrays as there; allocates nothing)."""
     half_dt2 = 0.5 * dt_s * dt_s

@@ -99,6 +99,19 @@ class TaskConfig:
         sample at the control rate, rad (a guess: 0.3 degrees).
       beam_rate_noise_rad_s: SD of the measured beam rate's noise, per
         sample, rad/s (a guess).
+      beam_observer: with beam feedback, the team runs a beam observer
+        (`controllers.beam_observer`): from the measured angle and rate and
+        its own estimated moment it estimates the beam's angle and rate and
+        the moment its force estimates miss, d, with its rate; the PD acts on
+        the observer's angle and rate, and the moment's estimate and rate
+        become M_hat + d_hat and Mdot_hat + ddot_hat. false: the PD on the raw
+        measurements, the moment's estimate the forces' alone.
+      beam_observer_intensity_n2_m2_per_s3: intensity q of the white noise
+        driving d's rate (d an integrated random walk) in the observer,
+        N^2 m^2 / s^3. Default l.l (Q_d11 + K_1^2 R) / dt = 0.0473, the noise
+        driving the rate of the moment's steady force-estimation error at the
+        default noise, 1 kHz and arms 0.25 m
+        (`beam_observer.moment_error_intensity`).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -117,10 +130,19 @@ class TaskConfig:
     beam_kd_n_m_s_per_rad: float = 0.0508
     beam_angle_noise_rad: float = 0.005
     beam_rate_noise_rad_s: float = 0.05
+    beam_observer: bool = True
+    beam_observer_intensity_n2_m2_per_s3: float = 0.0473
 
     def __post_init__(self):
         s = self.SECTION
         checks.positive("moment_bandwidth_ratio", self.moment_bandwidth_ratio, section=s)
+        checks.positive("beam_observer_intensity_n2_m2_per_s3",
+                        self.beam_observer_intensity_n2_m2_per_s3, section=s)
+        if self.beam_feedback and self.beam_observer:
+            for name in ("beam_angle_noise_rad", "beam_rate_noise_rad_s"):
+                if not getattr(self, name) > 0:
+                    checks.fail(name, "> 0 with task.beam_observer (the observer's measurement "
+                                "noise)", getattr(self, name), section=s)
         for name in ("beam_kp_n_m_per_rad", "beam_kd_n_m_s_per_rad", "beam_angle_noise_rad",
                      "beam_rate_noise_rad_s"):
             checks.nonnegative(name, getattr(self, name), section=s)

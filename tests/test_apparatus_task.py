@@ -53,7 +53,8 @@ def test_beam_feedback_sets_the_moment_target_from_the_measured_beam():
     cfg = make_config(*MOMENT, "noise.enabled=false", "trial.duration_s=3",
                       f"task.targets=[20.0, {r}]", "shares.fixed=[0.2, 0.2, 0.3, 0.3]",
                       "apparatus.pivot_stiffness_n_m_per_rad=5",
-                      f"task.beam_kp_n_m_per_rad={kp}", f"task.beam_kd_n_m_s_per_rad={kd}")
+                      f"task.beam_kp_n_m_per_rad={kp}", f"task.beam_kd_n_m_s_per_rad={kd}",
+                      "task.beam_observer=false")  # the PD on the measurements themselves
     held = runner.run(cfg, ntrial=1, seed=0, plant=Plant.APPARATUS)
     angle, target = held.extra["beam_angle"][0], held.extra["moment_target"][0]
     rate = np.gradient(angle, held.t)

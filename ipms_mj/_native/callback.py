@@ -6,8 +6,9 @@ numba ``cfunc``) runs there, one simulation at a time, on whichever thread of
 the `mujoco.batch.Batch` steps it: at each control instant t_k it reads its pad
 forces, draws that trial's noise from its own generator (`ziggurat`),
 with beam feedback (`controllers.beam`) measures the beam's angle and rate
-(their own noise, from the trial's beam generator) and sets the moment's
-target from them, runs its Kalman update, commands and prediction
+(their own noise, from the trial's beam generator), runs the beam observer
+on them (`controllers.beam_observer`) and sets the moment's target and
+estimate from it, runs its Kalman update, commands and prediction
 (`controllers.kernels`, the same code as the ideal plant's), writes the
 actuator controls, and records the sample. Python then steps a whole block
 of control periods per `Batch.step` call, and the controller runs on the
@@ -142,10 +143,20 @@ def _record(d, ctx, sample, sensors, command):
     return contact
 
 
+@numba.njit(inline="always")
+def _observer(ctx, row):
+    """(the packed beam observer, trial row `row`'s observer state (4,))."""
+    return (_f64s(ctx.observer, 0, 30 + ctx.nagent), _f64s(ctx.observer_state, 4 * row, 4))
+
+
 @numba.njit
 def _beam_target(d, ctx, row, sample, offset_k):
     """Measure the beam (angle and rate, each with its own noise) and set the moment's target.
 
+    With the beam observer its update runs on the measurements, the PD acts
+    on its angle and rate, and the moment's estimate and rate gain its d_hat
+    and ddot_hat: the moment row's offset gains g0 d_hat + g1 ddot_hat (g0, g1
+    the row's feedback on its estimate and rate).
     Writes the moment's offset into offset_k (`kernels.beam_target_trial`)
     and records the target (N m).
     """
@@ -156,8 +167,15 @@ def _beam_target(d, ctx, row, sample, offset_k):
         scale = _f64s(ctx.beam_scale, 0, 2)
         angle += scale[0] * ziggurat.standard_normal(generator)
         rate += scale[1] * ziggurat.standard_normal(generator)
-    target = kernels.beam_target_trial(_f64s(ctx.beam, 0, 13), angle, rate,
+    observer, state = _observer(ctx, row)
+    if ctx.beam_observer:
+        kernels.beam_observe_trial(observer, angle, rate, state)
+        angle, rate = state[0], state[1]
+    packed = _f64s(ctx.beam, 0, 13)
+    target = kernels.beam_target_trial(packed, angle, rate,
                                        _f64s(ctx.beam_desired, 2 * row, 2), offset_k)
+    if ctx.beam_observer:
+        offset_k[int(packed[0])] += observer[0] * state[2] + observer[1] * state[3]
     _f64s(ctx.moment_target, sample, 1)[0] = target
 
 
@@ -207,6 +225,9 @@ def _sample(m, d, ctx, row, k):
         estimate[i] = post[0, 0, i]
         estimate_rate[i] = post[1, 0, i]
     kernels.propagate_trial(0, post, u, dt, prior)
+    if ctx.beam_feedback and ctx.beam_observer:
+        observer, state = _observer(ctx, row)
+        kernels.beam_predict_trial(observer, post, state)
     kernels.propagate_trial(0, command, u, dt, command)
     for i in range(n):
         command[0, 0, i] += drawn[0, i]

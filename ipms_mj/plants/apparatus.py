@@ -25,7 +25,11 @@ The law is the ideal plant's, task Jacobian included (`controllers.law`): a
 moment task variable is the moment of the agents' estimated forces. In
 MOVING with beam feedback (`Config.beam_feedback`) the agents also
 measure the beam's angle and rate at t_k, each with its own noise from the
-trial's beam stream, and a PD on them sets the moment's target
+trial's beam stream; with ``task.beam_observer`` (default) the team's beam
+observer (`controllers.beam_observer`, built here from the beam's inertia
+and the pivot: the pad forces the agents estimate turn the beam alone)
+turns them into the beam's angle, rate and the moment the force estimates
+miss. A PD on the angle and rate sets the moment's target
 (`controllers.beam`; recorded as ``moment_target``).
 
 Finger weight: with ``apparatus.finger_gravcomp`` (default) the finger bodies
@@ -48,6 +52,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from controllers.beam_observer import NSTATE, PACKED, Observer
 from controllers.law import LawParams, TeamController
 from ipms_mj._native import callback, mjlayout, ziggurat
 from ipms_mj._native.context import Context
@@ -115,6 +120,21 @@ class ApparatusPlant:
         self.model = mjcf.build_model(params)
         mjlayout.check(self.model)
         self._ids = mjcf.ApparatusIds.from_model(self.model)
+        self.observer = self._observer()
+
+    def _observer(self) -> Observer | None:
+        """The beam observer of the law's beam feedback on this model, or None (none runs)."""
+        feedback = self.law.beam
+        if not self.beam_feedback or feedback.observer_intensity is None:
+            return None
+        arms = self.law.jacobian[feedback.row]
+        return Observer.build(  # the pad (contact) forces turn the beam alone
+            inertia_kg_m2=float(self.model.body("beam").inertia[1]),
+            damping_n_m_s_per_rad=self.params.pivot_damping_n_m_s_per_rad,
+            stiffness_n_m_per_rad=self.params.pivot_stiffness_n_m_per_rad, dt_s=self.law.dt_s,
+            angle_sd_rad=feedback.angle_sd_rad, rate_sd_rad_s=feedback.rate_sd_rad_s,
+            intensity=feedback.observer_intensity,
+            feedback=self.law.tasks[feedback.row].feedback, arms_m=arms)
 
     @classmethod
     def from_config(cls, config: Config, *, threads: int = 0) -> ApparatusPlant:
@@ -205,6 +225,7 @@ class ApparatusPlant:
         ctx = Context()
         ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n, ntask=law.ntask,
                 beam_feedback=int(self.beam_feedback), beam_dof=ids.beam_dof_adr,
+                beam_observer=int(self.observer is not None),
                 nq=model.nq, nu=model.nu,
                 nsensordata=model.nsensordata, nsub=self.nsub,
                 current_sensors=int(params.current_sensors), beam_adr=ids.beam_angle_adr,
@@ -216,6 +237,9 @@ class ApparatusPlant:
                   "offset_k": np.zeros((ntrial, law.ntask)), "tasks": np.zeros((ntrial, law.ntask)),
                   "spread": law.spread, "beam": beam, "beam_desired": np.zeros((ntrial, 2)),
                   "beam_scale": noise.beam_scale,
+                  "observer": (np.zeros(PACKED + n) if self.observer is None
+                               else self.observer.packed),
+                  "observer_state": np.zeros((ntrial, NSTATE)),  # level, at rest, d = 0
                   "matrix": team.matrix, "bias": team.bias, "tare": tare,
                   "prior": np.zeros((ntrial, 2, n)),  # zhat(0) = 0, as `TeamController.prior`
                   "post": np.zeros((ntrial, 2, n)),

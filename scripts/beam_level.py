@@ -1,0 +1,51 @@
+"""Is the beam level? Issue 16's acceptance for one apparatus configuration.
+
+Runs `--trials` apparatus trials (seed `--seed`) of the default configuration
+with `--set KEY=VALUE` overrides and prints one JSON line: the fraction of
+trials whose max |tilt| stays below 0.02 rad over 2 s .. the end, the median
+max |tilt| (rad), the tilt's SD over that window (rad), and the mean over
+trials of the team average's RMSE against its target over the same window (N).
+
+    .venv/bin/python scripts/beam_level.py --trials 182 --set apparatus.condition=moving \
+        --set task.jacobian=force_moment
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from ipms_mj import config as config_mod
+from ipms_mj import runner
+from ipms_mj.analysis.rmse import rmse_per_trial
+from ipms_mj.runner import Plant
+
+LEVEL_RAD = 0.02
+"""Issue 16: |tilt| below this over the window."""
+START_S = 2.0
+"""The window's start, s."""
+
+
+def main() -> None:
+    """Run and print the JSON line."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=182)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = parser.parse_args()
+    cfg = config_mod.from_dict(config_mod.parse_set(args.set))
+    run = runner.run(cfg, ntrial=args.trials, seed=args.seed, plant=Plant.APPARATUS)
+    window = run.t >= START_S
+    tilt = np.abs(run.extra["beam_angle"][:, window]).max(axis=1)
+    rmse = rmse_per_trial(run.force[:, window], cfg.task.target_force_n)
+    print(json.dumps({"set": args.set, "trials": args.trials,
+                      "level_fraction": float(np.mean(tilt < LEVEL_RAD)),
+                      "median_max_tilt_rad": float(np.median(tilt)),
+                      "tilt_sd_rad": float(np.std(run.extra["beam_angle"][:, window])),
+                      "rmse_average_n": float(np.mean(rmse))}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
