@@ -3,33 +3,33 @@
 The agents hold their estimated moment M_hat = l . y_hat at its target, but
 the beam turns with the true moment M = M_hat + e, e the moment of the
 force-estimation error: the beam integrates e twice. The observer estimates
-the beam's angle and rate, and d = e and its rate, from the measured angle
-and rate, with M_hat (known to the team) as its input:
+the beam's angle and rate and d = e from the measured angle and rate, with
+M_hat (known to the team) as its input:
 
-    theta' = omega,   I omega' = M_hat + d - c omega - k theta,   d'' = w,
+    theta' = omega,   I omega' = M_hat + d - c omega - k theta,   d' = w,
 
 I the inertia the pad forces turn, c and k the pivot's damping and
-stiffness, d an integrated random walk driven by white w of intensity q
-(N^2 m^2 / s^3). Measurements theta_m, omega_m, per sample, with the beam
-sensor's noise. The model is discretised exactly (zero-order hold on M_hat,
-Van Loan for q, `scipy.linalg.expm`), and the steady Kalman gain comes from
-the discrete Riccati equation (`scipy.linalg.solve_discrete_are`).
+stiffness, d a random walk driven by white w of intensity q (N^2 m^2 / s).
+Measurements theta_m, omega_m, per sample, with the beam sensor's noise.
+The model is discretised exactly (zero-order hold on M_hat, Van Loan for q,
+`scipy.linalg.expm`), and the steady Kalman gain comes from the discrete
+Riccati equation (`scipy.linalg.solve_discrete_are`).
 
-The law then uses [M_hat + d_hat, Mdot_hat + ddot_hat] as the moment's
-estimate, so both its position and its rate feedback act on the true
-moment's estimate (the rate matters: the moment loop's rate gain on the
-forces' rate error alone passes e band-pass, with gain ~1 at its natural
-frequency), and the PD the observer's theta_hat, omega_hat
-(`controllers.kernels.beam_observe_trial`).
+The law then uses M_hat + d_hat as the moment's estimate, and the PD the
+observer's theta_hat, omega_hat (`controllers.kernels.beam_observe_trial`).
+(An integrated random walk for d, which also corrects the moment's rate,
+was tried: with its intensity from the same kind of argument its bandwidth
+is ~20 rad/s instead of ~90 and on the apparatus it held the beam worse,
+docs/moving_law.md section 4.)
 
-Intensity, from an argument (`moment_error_intensity`): the forces' steady
-Kalman error of a finger has its rate driven, per sample, by the rate's
-process noise w_1 and the rate gain's share of the measurement noise -K_1 v
-(variance Q_d11 + K_1^2 R); above the filter's own bandwidth (a few rad/s,
-where the observer works) its restoring terms are small and the moment's
-error e = l . eps is an integrated random walk of intensity
-q = l.l (Q_d11 + K_1^2 R) / dt. An integrated random walk also removes a
-constant (or ramping) moment bias exactly.
+Intensity, from an argument (`moment_error_intensity`): e is the moment of
+the agents' steady Kalman errors, a process of variance s^2 and
+low-frequency spectrum S_0 (both exact from the force filter), near a
+first-order Markov process d' = -a d + w of corner a = 2 s^2 / S_0 driven by
+white w of intensity 2 a s^2 = (2 s^2)^2 / S_0. The observer's bandwidth
+(~90 rad/s with the default beam noise) is far above a (~7 rad/s), where the
+Markov process and the random walk of the same w coincide: q =
+(2 s^2)^2 / S_0. A random walk also removes a constant moment bias exactly.
 """
 
 from __future__ import annotations
@@ -39,17 +39,17 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
-NSTATE = 4
-"""[theta, omega, d, ddot]."""
-PACKED = 2 + NSTATE * NSTATE + NSTATE + 2 * NSTATE
+NSTATE = 3
+"""[theta, omega, d]."""
+PACKED = 1 + NSTATE * NSTATE + NSTATE + 2 * NSTATE + 2
 """`Observer.packed`'s length before the lever arms."""
-H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+H = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 """Measured: the angle and the rate."""
 
 
 def moment_error_intensity(dt_s: float, q_d: np.ndarray, measurement_var: float,
                            arms_m: np.ndarray) -> float:
-    """The observer's intensity q = l.l (Q_d11 + K_1^2 R) / dt, N^2 m^2 / s^3 (module docstring).
+    """The observer's intensity q = (2 s^2)^2 / S_0, N^2 m^2 / s (module docstring).
 
     Args:
       dt_s: control period, s.
@@ -58,15 +58,23 @@ def moment_error_intensity(dt_s: float, q_d: np.ndarray, measurement_var: float,
       arms_m: (N,) lever arms l, m.
 
     Returns:
-      The intensity of the white noise driving the moment's steady
-      estimation error's rate, K_1 the steady Kalman gain on the rate.
+      q of the moment of the steady force-estimation errors: s^2 = l.l P+_00
+      their posterior variance, S_0 = dt l.l |G(1)|^2 their two-sided
+      spectrum at zero frequency (N^2 m^2 s), G the posterior error's
+      response to the process and measurement noise.
     """
     f = np.array([[1.0, dt_s], [0.0, 1.0]])
     h = np.array([[1.0, 0.0]])
     prior = scipy.linalg.solve_discrete_are(f.T, h.T, q_d, np.array([[measurement_var]]))
-    gain_rate = prior[1, 0] / (prior[0, 0] + measurement_var)
-    per_step = q_d[1, 1] + gain_rate * gain_rate * measurement_var
-    return float(np.sum(np.square(arms_m)) * per_step / dt_s)
+    gain = prior @ h.T / (h @ prior @ h.T + measurement_var)
+    keep = np.eye(2) - gain @ h
+    post_var = (keep @ prior)[0, 0]
+    # posterior error at DC: keep (I - F keep)^-1 (w - F K v) - K v
+    dc = keep @ np.linalg.inv(np.eye(2) - f @ keep)
+    from_v = -(dc @ f @ gain + gain)[0, 0]
+    spectrum = dt_s * (dc[0] @ q_d @ dc[0] + from_v * from_v * measurement_var)
+    arms2 = float(np.sum(np.square(arms_m)))
+    return float((2.0 * arms2 * post_var) ** 2 / (arms2 * spectrum))
 
 
 def discretise(a_c: np.ndarray, b_c: np.ndarray, g_c: np.ndarray,
@@ -93,15 +101,15 @@ class Observer:
     """The steady beam observer, for the compiled loop.
 
     Attributes:
-      phi: (4, 4) step of [theta (rad), omega (rad/s), d (N m), ddot (N m/s)].
-      gamma: (4,) step's input column (M_hat held over the step).
-      q_d: (4, 4) per-step covariance of d's integrated random walk.
+      phi: (3, 3) step of [theta (rad), omega (rad/s), d (N m)].
+      gamma: (3,) step's input column (M_hat held over the step).
+      q_d: (3, 3) per-step covariance of d's random walk.
       r: (2, 2) measurement noise covariance [rad^2, rad^2/s^2].
-      prior: (4, 4) steady prior covariance (the DARE's solution).
-      gain: (4, 2) posterior gain L = P H^T (H P H^T + R)^-1.
-      packed: (PACKED + N,) [g0, g1, Phi (16), Gamma (4), L (8), arms (N)],
-        row-major, g0 (1/s^2) and g1 (1/s) the moment row's feedback on its
-        estimate and its rate; for
+      prior: (3, 3) steady prior covariance (the DARE's solution).
+      gain: (3, 2) posterior gain L = P H^T (H P H^T + R)^-1.
+      packed: (PACKED + N,) [g0, Phi (9), Gamma (3), L (6), lo, hi, arms (N)],
+        row-major, g0 (1/s^2) the moment row's feedback on its estimate,
+        [lo, hi] the free band (rad, `build`); for
         `controllers.kernels.beam_observe_trial` and `beam_predict_trial`.
     """
 
@@ -116,8 +124,9 @@ class Observer:
     @classmethod
     def build(cls, *, inertia_kg_m2: float, damping_n_m_s_per_rad: float,  # noqa: PLR0913
               stiffness_n_m_per_rad: float, dt_s: float, angle_sd_rad: float,
-              rate_sd_rad_s: float, intensity: float, feedback: np.ndarray,
-              arms_m: np.ndarray) -> Observer:
+              rate_sd_rad_s: float, intensity: float, feedback_gain: float,
+              arms_m: np.ndarray,
+              stops_rad: tuple[float, float] = (-np.inf, np.inf)) -> Observer:
         """The observer of the model in the module docstring.
 
         Args:
@@ -127,26 +136,32 @@ class Observer:
           dt_s: control period, s.
           angle_sd_rad: measured angle's noise SD per sample, rad (> 0).
           rate_sd_rad_s: measured rate's noise SD per sample, rad/s (> 0).
-          intensity: q of d's integrated random walk, N^2 m^2 / s^3 (> 0).
-          feedback: (2,) (g0 1/s^2, g1 1/s), the moment row's feedback on its
-            estimate and rate (`controllers.task_level.TaskLaw.feedback`).
+          intensity: q of d's random walk, N^2 m^2 / s (> 0).
+          feedback_gain: g0, the moment row's feedback on its estimate, 1/s^2
+            (`controllers.task_level.TaskLaw.feedback`[0]).
           arms_m: (N,) lever arms l (M_hat = l . y_hat), m.
+          stops_rad: (lo, hi) the beam's stops, rad. At a stop the beam's
+            reaction is a moment the model lacks, which d would take up
+            (and the law then chase: wind-up); so outside the free band
+            [lo + 3 sd, hi - 3 sd] of the observer's angle (sd the angle
+            noise: a beam at a stop reads inside it in 0.1 % of samples) d is
+            held.
         """
         inv = 1.0 / inertia_kg_m2
-        a_c = np.array([[0.0, 1.0, 0.0, 0.0],
-                        [-stiffness_n_m_per_rad * inv, -damping_n_m_s_per_rad * inv, inv, 0.0],
-                        [0.0, 0.0, 0.0, 1.0],
-                        [0.0, 0.0, 0.0, 0.0]])
-        phi, gamma, q_unit = discretise(a_c, np.array([0.0, inv, 0.0, 0.0]),
-                                        np.array([0.0, 0.0, 0.0, 1.0]), dt_s)
+        a_c = np.array([[0.0, 1.0, 0.0],
+                        [-stiffness_n_m_per_rad * inv, -damping_n_m_s_per_rad * inv, inv],
+                        [0.0, 0.0, 0.0]])
+        phi, gamma, q_unit = discretise(a_c, np.array([0.0, inv, 0.0]),
+                                        np.array([0.0, 0.0, 1.0]), dt_s)
         q_d = intensity * q_unit
         r = np.diag([angle_sd_rad ** 2, rate_sd_rad_s ** 2])
         prior = scipy.linalg.solve_discrete_are(phi.T, H.T, q_d, r)
         gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + r)
-        packed = np.concatenate([feedback, phi.ravel(), gamma, gain.ravel(),
+        band = [stops_rad[0] + 3.0 * angle_sd_rad, stops_rad[1] - 3.0 * angle_sd_rad]
+        packed = np.concatenate([[feedback_gain], phi.ravel(), gamma, gain.ravel(), band,
                                  np.asarray(arms_m, dtype=float)])
         return cls(phi, gamma, q_d, r, prior, gain, packed)
 
     def error_step(self) -> np.ndarray:
-        """(4, 4) Phi (I - L H): the prior estimation error's step (stable: radius < 1)."""
-        return self.phi @ (np.eye(4) - self.gain @ H)
+        """(3, 3) Phi (I - L H): the prior estimation error's step (stable: radius < 1)."""
+        return self.phi @ (np.eye(3) - self.gain @ H)

@@ -110,19 +110,22 @@ def beam_target_trial(beam, angle_rad, rate_rad_s, desired, offset_k):
 
 @numba.njit(cache=True, inline="always")
 def beam_observe_trial(observer, angle_rad, rate_rad_s, state):
-    """The beam observer's update: the prior [theta, omega, d, ddot] becomes the posterior.
+    """The beam observer's update: the prior [theta, omega, d] becomes the posterior, in place.
 
-    x+ = x- + L [angle - theta-, rate - omega-] (`controllers.beam_observer`).
+    x+ = x- + L [angle - theta-, rate - omega-] (`controllers.beam_observer`);
+    with the updated angle outside the free band [lo, hi] (at a stop) d is held.
 
     Args:
-      observer: (30 + N,) `controllers.beam_observer.Observer.packed`.
+      observer: (21 + N,) `controllers.beam_observer.Observer.packed`.
       angle_rad: measured beam angle, rad.
       rate_rad_s: measured beam rate, rad/s.
-      state: (4,) [theta (rad), omega (rad/s), d (N m), ddot (N m/s)], in and out.
+      state: (3,) [theta (rad), omega (rad/s), d (N m)], in and out.
     """
     d_angle, d_rate = angle_rad - state[0], rate_rad_s - state[1]
-    for i in range(4):
-        state[i] += observer[22 + 2 * i] * d_angle + observer[23 + 2 * i] * d_rate
+    for i in range(2):
+        state[i] += observer[13 + 2 * i] * d_angle + observer[14 + 2 * i] * d_rate
+    if observer[19] <= state[0] <= observer[20]:
+        state[2] += observer[17] * d_angle + observer[18] * d_rate
 
 
 @numba.njit(cache=True, inline="always")
@@ -130,19 +133,18 @@ def beam_predict_trial(observer, post, state):
     """The beam observer's prediction to the next sample: x <- Phi x + Gamma M_hat, in place.
 
     Args:
-      observer: (30 + N,) `controllers.beam_observer.Observer.packed`.
+      observer: (21 + N,) `controllers.beam_observer.Observer.packed`.
       post: (2, 1, N) this sample's posterior force estimates; M_hat = l . y_hat, N m.
-      state: (4,) the posterior [theta, omega, d, ddot], in; the next prior, out.
+      state: (3,) the posterior [theta, omega, d], in; the next prior, out.
     """
     n = post.shape[2]
     moment = 0.0
     for i in range(n):
-        moment += observer[30 + i] * post[0, 0, i]
-    x0, x1, x2, x3 = state[0], state[1], state[2], state[3]
-    for i in range(4):
-        state[i] = (observer[2 + 4 * i] * x0 + observer[3 + 4 * i] * x1
-                    + observer[4 + 4 * i] * x2 + observer[5 + 4 * i] * x3
-                    + observer[18 + i] * moment)
+        moment += observer[21 + i] * post[0, 0, i]
+    x0, x1, x2 = state[0], state[1], state[2]
+    for i in range(3):
+        state[i] = (observer[1 + 3 * i] * x0 + observer[2 + 3 * i] * x1
+                    + observer[3 + 3 * i] * x2 + observer[10 + i] * moment)
 
 
 @numba.njit(cache=True, inline="always")

@@ -102,16 +102,15 @@ class TaskConfig:
       beam_observer: with beam feedback, the team runs a beam observer
         (`controllers.beam_observer`): from the measured angle and rate and
         its own estimated moment it estimates the beam's angle and rate and
-        the moment its force estimates miss, d, with its rate; the PD acts on
-        the observer's angle and rate, and the moment's estimate and rate
-        become M_hat + d_hat and Mdot_hat + ddot_hat. false: the PD on the raw
+        the moment its force estimates miss, d; the PD acts on the
+        observer's angle and rate, and the moment's estimate becomes
+        M_hat + d_hat (at a stop d is held). false: the PD on the raw
         measurements, the moment's estimate the forces' alone.
-      beam_observer_intensity_n2_m2_per_s3: intensity q of the white noise
-        driving d's rate (d an integrated random walk) in the observer,
-        N^2 m^2 / s^3. Default l.l (Q_d11 + K_1^2 R) / dt = 0.0473, the noise
-        driving the rate of the moment's steady force-estimation error at the
-        default noise, 1 kHz and arms 0.25 m
-        (`beam_observer.moment_error_intensity`).
+      beam_observer_intensity_n2_m2_per_s: intensity q of d's random walk in
+        the observer, N^2 m^2 / s. Default (2 s^2)^2 / S_0 = 0.0619 of the
+        moment of the agents' steady force-estimation errors (s = 0.064 N m,
+        S_0 = 1.1e-3 N^2 m^2 s at the default noise, 1 kHz and arms 0.25 m:
+        `beam_observer.moment_error_intensity`).
     """
 
     SECTION: ClassVar[str] = "task"
@@ -131,13 +130,13 @@ class TaskConfig:
     beam_angle_noise_rad: float = 0.005
     beam_rate_noise_rad_s: float = 0.05
     beam_observer: bool = True
-    beam_observer_intensity_n2_m2_per_s3: float = 0.0473
+    beam_observer_intensity_n2_m2_per_s: float = 0.0619
 
     def __post_init__(self):
         s = self.SECTION
         checks.positive("moment_bandwidth_ratio", self.moment_bandwidth_ratio, section=s)
-        checks.positive("beam_observer_intensity_n2_m2_per_s3",
-                        self.beam_observer_intensity_n2_m2_per_s3, section=s)
+        checks.positive("beam_observer_intensity_n2_m2_per_s",
+                        self.beam_observer_intensity_n2_m2_per_s, section=s)
         if self.beam_feedback and self.beam_observer:
             for name in ("beam_angle_noise_rad", "beam_rate_noise_rad_s"):
                 if not getattr(self, name) > 0:

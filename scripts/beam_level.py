@@ -4,7 +4,9 @@ Runs `--trials` apparatus trials (seed `--seed`) of the default configuration
 with `--set KEY=VALUE` overrides and prints one JSON line: the fraction of
 trials whose max |tilt| stays below 0.02 rad over 2 s .. the end, the median
 max |tilt| (rad), the tilt's SD over that window (rad), and the mean over
-trials of the team average's RMSE against its target over the same window (N).
+trials of the team average's RMSE against its target over the same window (N),
+the last three over the trials that did not fail; a failed trial counts as
+not level, and the failures are counted with their first message.
 
     .venv/bin/python scripts/beam_level.py --trials 182 --set apparatus.condition=moving \
         --set task.jacobian=force_moment
@@ -37,13 +39,15 @@ def main() -> None:
     args = parser.parse_args()
     cfg = config_mod.from_dict(config_mod.parse_set(args.set))
     run = runner.run(cfg, ntrial=args.trials, seed=args.seed, plant=Plant.APPARATUS)
-    window = run.t >= START_S
-    tilt = np.abs(run.extra["beam_angle"][:, window]).max(axis=1)
-    rmse = rmse_per_trial(run.force[:, window], cfg.task.target_force_n)
-    print(json.dumps({"set": args.set, "trials": args.trials,
-                      "level_fraction": float(np.mean(tilt < LEVEL_RAD)),
+    window, ok = run.t >= START_S, ~run.failed
+    angle = run.extra["beam_angle"][ok][:, window]
+    tilt = np.abs(angle).max(axis=1)
+    rmse = rmse_per_trial(run.force[ok][:, window], cfg.task.target_force_n)
+    print(json.dumps({"set": args.set, "trials": args.trials, "failed": int(run.failed.sum()),
+                      "first_failure": next(iter(run.failures.values()), ""),
+                      "level_fraction": float(np.sum(tilt < LEVEL_RAD) / args.trials),
                       "median_max_tilt_rad": float(np.median(tilt)),
-                      "tilt_sd_rad": float(np.std(run.extra["beam_angle"][:, window])),
+                      "tilt_sd_rad": float(np.std(angle)),
                       "rmse_average_n": float(np.mean(rmse))}), flush=True)
 
 

@@ -21,8 +21,8 @@ DT = 1e-3
 
 def _observer(**changes: float) -> Observer:
     kwargs = dict(inertia_kg_m2=INERTIA, damping_n_m_s_per_rad=0.01, stiffness_n_m_per_rad=0.0,
-                  dt_s=DT, angle_sd_rad=0.005, rate_sd_rad_s=0.05, intensity=0.0473,
-                  feedback=np.array([-82.0, -13.06]), arms_m=ARMS)
+                  dt_s=DT, angle_sd_rad=0.005, rate_sd_rad_s=0.05, intensity=0.0619,
+                  feedback_gain=-82.0, arms_m=ARMS)
     kwargs.update(changes)
     return Observer.build(**kwargs)
 
@@ -47,7 +47,7 @@ def test_default_intensity_follows_its_argument():
                                              cfg.noise.measurement_var,
                                              np.array(cfg.apparatus.pad_positions_m))
     # the config holds it to 3 significant digits: within 0.1 %
-    assert_allclose(cfg.task.beam_observer_intensity_n2_m2_per_s3, q, rtol=1e-3)
+    assert_allclose(cfg.task.beam_observer_intensity_n2_m2_per_s, q, rtol=1e-3)
 
 
 def _run_kernels(obs: Observer, moment_hat: np.ndarray, bias: np.ndarray) -> np.ndarray:
@@ -70,26 +70,19 @@ def _run_kernels(obs: Observer, moment_hat: np.ndarray, bias: np.ndarray) -> np.
     return out
 
 
-def test_noise_free_observer_recovers_a_constant_and_a_ramping_moment_bias():
+def test_noise_free_observer_recovers_a_constant_moment_bias():
     # For a constant bias the observer's model is exact (zero-order hold of a
-    # held moment is exact), so its error is its initial error times
-    # Phi(I - L H)^k: radius exp(-10 rad/s dt) per step, after 4 s below
-    # e^-40, far under the float rounding of the states (~1e-16 x their size).
-    # Tolerance 1e-9 of the bias: rounding, amplified by the ~1e4 spread of
-    # the state scales. A ramp d0 + r t is the model's integrated random walk
-    # without noise, but this beam holds d(t_k) over each step while the model
-    # ramps it within the step: d_hat lags by r dt / 2, to first order in dt;
-    # the rest is second order, r dt times (the observer's bandwidth, its
-    # fastest pole 21 rad/s, bounded by 30) dt.
+    # held moment is exact; a constant is a random walk without noise), so
+    # its error is its initial error times Phi(I - L H)^k: radius
+    # exp(-10 rad/s dt) per step, after 4 s below e^-40, far under the float
+    # rounding of the states (~1e-16 x their size). Tolerance 1e-9 of the
+    # bias: rounding, amplified by the ~1e4 spread of the state scales.
     obs = _observer()
-    nstep = 4000
-    t = np.arange(nstep) * DT
+    t = np.arange(4000) * DT
     moment_hat = 0.05 * np.sin(7.0 * t)  # the team's own moment moves the beam too
-    for d0, rate in ((0.03, 0.0), (-0.02, 0.01)):
-        out = _run_kernels(obs, moment_hat, d0 + rate * t)
-        tol = 1e-9 * abs(d0) + abs(rate) * DT * 30.0 * DT
-        assert_allclose(out[-1, 2], d0 + rate * t[-1] - 0.5 * rate * DT, rtol=0, atol=tol)
-        assert_allclose(out[-1, 3], rate, rtol=0, atol=tol)
+    for d0 in (0.03, -0.02):
+        out = _run_kernels(obs, moment_hat, np.full_like(t, d0))
+        assert_allclose(out[-1, 2], d0, rtol=0, atol=1e-9 * abs(d0))
 
 
 def test_kernels_are_the_observers_update_and_prediction():
@@ -106,8 +99,8 @@ def test_kernels_are_the_observers_update_and_prediction():
 
 
 @pytest.mark.parametrize(("assignment", "field"), [
-    ("task.beam_observer_intensity_n2_m2_per_s3=0", "task.beam_observer_intensity_n2_m2_per_s3"),
-    ("task.beam_observer_intensity_n2_m2_per_s3=-1", "task.beam_observer_intensity_n2_m2_per_s3"),
+    ("task.beam_observer_intensity_n2_m2_per_s=0", "task.beam_observer_intensity_n2_m2_per_s"),
+    ("task.beam_observer_intensity_n2_m2_per_s=-1", "task.beam_observer_intensity_n2_m2_per_s"),
     ("task.beam_angle_noise_rad=0", "task.beam_angle_noise_rad"),
     ("task.beam_rate_noise_rad_s=0", "task.beam_rate_noise_rad_s"),
 ])
@@ -135,3 +128,32 @@ def test_observer_is_deterministic_and_off_means_the_pd_on_the_measurements():
     assert np.array_equal(a.force, b.force)
     assert np.array_equal(a.extra["moment_target"], b.extra["moment_target"])
     assert not np.array_equal(a.extra["moment_target"], c.extra["moment_target"])
+
+
+def test_at_a_stop_the_observer_holds_d():
+    # the beam's stop reaction is no moment of the model: d must not take it up (wind-up)
+    obs = _observer(stops_rad=(-0.1, 0.1))
+    lo, hi = obs.packed[19], obs.packed[20]
+    assert_allclose([lo, hi], [-0.1 + 3 * 0.005, 0.1 - 3 * 0.005])  # 3 angle-noise SDs inside
+    state = np.array([0.1, 0.0, 0.02])
+    kernels.beam_observe_trial(obs.packed, 0.1, 0.0, state)  # at the stop, not moving
+    assert state[0] > hi and state[2] == 0.02
+    free = np.array([0.0, 0.0, 0.02])
+    kernels.beam_observe_trial(obs.packed, 0.001, 0.0, free)  # inside the band: d updates
+    assert free[2] != 0.02
+
+
+def test_observer_halves_the_tilt_at_ratio_4_as_the_linear_model_predicts():
+    # scripts/beam_linear.py predicts the tilt's RMS at ratio 4 (gains by the
+    # argument) 0.025 rad with the observer against 0.050 without: a factor 0.5.
+    # 6 trials x 4 s (2-6 s) hold ~50 tilt correlation times (~0.5 s), so each
+    # RMS is good to ~10 % and their ratio to ~15 %: 0.75 is > 3 SDs above 0.5.
+    ratio4 = (*MOVING_FM, "trial.duration_s=6", "task.moment_bandwidth_ratio=4",
+              "task.beam_kp_n_m_per_rad=1.05", "task.beam_kd_n_m_s_per_rad=0.203")
+    rms = {}
+    for observer in (True, False):
+        cfg = make_config(*ratio4, f"task.beam_observer={str(observer).lower()}")
+        run = runner.run(cfg, ntrial=6, seed=11, plant=Plant.APPARATUS)
+        assert not run.failed.any()
+        rms[observer] = np.sqrt(np.mean(run.extra["beam_angle"][:, run.t >= 2.0] ** 2))
+    assert rms[True] < 0.75 * rms[False]

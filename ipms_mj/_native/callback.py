@@ -145,8 +145,8 @@ def _record(d, ctx, sample, sensors, command):
 
 @numba.njit(inline="always")
 def _observer(ctx, row):
-    """(the packed beam observer, trial row `row`'s observer state (4,))."""
-    return (_f64s(ctx.observer, 0, 30 + ctx.nagent), _f64s(ctx.observer_state, 4 * row, 4))
+    """(the packed beam observer, trial row `row`'s observer state (3,))."""
+    return (_f64s(ctx.observer, 0, 21 + ctx.nagent), _f64s(ctx.observer_state, 3 * row, 3))
 
 
 @numba.njit
@@ -154,9 +154,8 @@ def _beam_target(d, ctx, row, sample, offset_k):
     """Measure the beam (angle and rate, each with its own noise) and set the moment's target.
 
     With the beam observer its update runs on the measurements, the PD acts
-    on its angle and rate, and the moment's estimate and rate gain its d_hat
-    and ddot_hat: the moment row's offset gains g0 d_hat + g1 ddot_hat (g0, g1
-    the row's feedback on its estimate and rate).
+    on its angle and rate, and the moment's estimate gains its d_hat: the
+    moment row's offset gains g0 d_hat (g0 the row's feedback on its estimate).
     Writes the moment's offset into offset_k (`kernels.beam_target_trial`)
     and records the target (N m).
     """
@@ -175,7 +174,7 @@ def _beam_target(d, ctx, row, sample, offset_k):
     target = kernels.beam_target_trial(packed, angle, rate,
                                        _f64s(ctx.beam_desired, 2 * row, 2), offset_k)
     if ctx.beam_observer:
-        offset_k[int(packed[0])] += observer[0] * state[2] + observer[1] * state[3]
+        offset_k[int(packed[0])] += observer[0] * state[2]
     _f64s(ctx.moment_target, sample, 1)[0] = target
 
 

@@ -287,7 +287,7 @@ def law_params(config: Config) -> LawParams:
     a_d, b_d = task.desired_matrices()
     beam = (dict(row=1, kp=task.beam_kp_n_m_per_rad, kd=task.beam_kd_n_m_s_per_rad,
                  angle_sd_rad=task.beam_angle_noise_rad, rate_sd_rad_s=task.beam_rate_noise_rad_s,
-                 observer_intensity=(task.beam_observer_intensity_n2_m2_per_s3
+                 observer_intensity=(task.beam_observer_intensity_n2_m2_per_s
                                      if task.beam_observer else None))
             if config.beam_feedback() else None)
     return LawParams.build(

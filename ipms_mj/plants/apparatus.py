@@ -134,7 +134,8 @@ class ApparatusPlant:
             stiffness_n_m_per_rad=self.params.pivot_stiffness_n_m_per_rad, dt_s=self.law.dt_s,
             angle_sd_rad=feedback.angle_sd_rad, rate_sd_rad_s=feedback.rate_sd_rad_s,
             intensity=feedback.observer_intensity,
-            feedback=self.law.tasks[feedback.row].feedback, arms_m=arms)
+            feedback_gain=float(self.law.tasks[feedback.row].feedback[0]), arms_m=arms,
+            stops_rad=self.params.pivot_range_rad)
 
     @classmethod
     def from_config(cls, config: Config, *, threads: int = 0) -> ApparatusPlant:
