@@ -143,11 +143,12 @@ def test_at_a_stop_the_observer_holds_d():
     assert free[2] != 0.02
 
 
-def test_observer_halves_the_tilt_at_ratio_4_as_the_linear_model_predicts():
+def test_observer_cuts_the_tilt_at_ratio_4_as_the_linear_model_predicts():
     # scripts/beam_linear.py predicts the tilt's RMS at ratio 4 (gains by the
-    # argument) 0.025 rad with the observer against 0.050 without: a factor 0.5.
-    # 6 trials x 4 s (2-6 s) hold ~50 tilt correlation times (~0.5 s), so each
-    # RMS is good to ~10 % and their ratio to ~15 %: 0.75 is > 3 SDs above 0.5.
+    # argument) 0.014 rad with the observer against 0.050 without: a factor
+    # 0.29. 6 trials x 4 s (2-6 s) hold ~50 tilt correlation times (~0.5 s),
+    # so each RMS is good to ~10 % and their ratio to ~15 %: 0.5 is > 3 SDs
+    # above the prediction (and a ratio >= 0.5 would mean no better than half).
     ratio4 = (*MOVING_FM, "trial.duration_s=6", "task.moment_bandwidth_ratio=4",
               "task.beam_kp_n_m_per_rad=1.05", "task.beam_kd_n_m_s_per_rad=0.203")
     rms = {}
@@ -156,4 +157,4 @@ def test_observer_halves_the_tilt_at_ratio_4_as_the_linear_model_predicts():
         run = runner.run(cfg, ntrial=6, seed=11, plant=Plant.APPARATUS)
         assert not run.failed.any()
         rms[observer] = np.sqrt(np.mean(run.extra["beam_angle"][:, run.t >= 2.0] ** 2))
-    assert rms[True] < 0.75 * rms[False]
+    assert rms[True] < 0.5 * rms[False]
