@@ -38,6 +38,7 @@ from ipms_mj import config as config_mod
 from ipms_mj.analysis.batch import summarize_trial_chunks
 from ipms_mj.analysis.jackknife import jackknife, two_task_statistic
 from ipms_mj.analysis.plan import make_plan
+from ipms_mj.config import presets
 from ipms_mj.runner import Plant, iter_chunks
 
 TILT_LIMIT_RAD = 0.02
@@ -57,6 +58,7 @@ class Point:
     feedback: bool | None
     condition: str
     plant: Plant
+    preset: str = presets.DEFAULT_PRESET
 
     def assignments(self) -> list[str]:
         out = [f"apparatus.condition='{self.condition}'", f"task.jacobian='{self.law}'"]
@@ -68,7 +70,11 @@ class Point:
 
 
 def grid(ratios: tuple[float, ...]) -> list[Point]:
-    """The runs of the study, in the order of the tables."""
+    """The runs of the study, in the order of the tables.
+
+    Last, the preset "moving-level" (the beam held level: its ratio and the PD's
+    gains at that ratio) on the ideal plant and the apparatus in both conditions.
+    """
     points = [Point("total", None, None, "fixed", Plant.IDEAL),
               Point("total", None, None, "fixed", Plant.APPARATUS),
               Point("total", None, None, "moving", Plant.APPARATUS)]
@@ -77,12 +83,17 @@ def grid(ratios: tuple[float, ...]) -> list[Point]:
                    Point("force_moment", r, False, "fixed", Plant.APPARATUS),
                    Point("force_moment", r, False, "moving", Plant.APPARATUS),
                    Point("force_moment", r, True, "moving", Plant.APPARATUS)]
+    level = presets.LEVEL_RATIO
+    points += [Point("force_moment", level, False, "fixed", Plant.IDEAL, "moving-level"),
+               Point("force_moment", level, False, "fixed", Plant.APPARATUS, "moving-level"),
+               Point("force_moment", level, True, "moving", Plant.APPARATUS, "moving-level")]
     return points
 
 
 def measure(point: Point, *, ntrial: int, seed: int, chunk: int) -> dict:
     """Simulate one point chunk by chunk; its summary's two-task numbers, SDs and tilt."""
-    cfg = config_mod.from_dict(config_mod.parse_set(point.assignments()))
+    cfg = config_mod.from_dict(config_mod.parse_set(point.assignments()),
+                               presets.preset(point.preset))
     t = np.arange(cfg.trial.nstep) * cfg.trial.dt_s
     plan = make_plan(t, cfg.analysis.settings(t), target_force_n=cfg.task.target_force_n)
     steady, tilt_ok, tilt_max, kept = [], [], [], []
@@ -123,6 +134,8 @@ def _pm(entry: dict, mode: str, name: str, spec: str = ".3f") -> str:
 
 def _label(row: dict) -> str:
     law = "total" if row["law"] == "total" else f"force+moment, ratio {row['ratio']:g}"
+    if row.get("preset", presets.DEFAULT_PRESET) != presets.DEFAULT_PRESET:
+        law += f" ({row['preset']})"
     fb = "" if row["feedback"] is None or row["condition"] == "fixed" or \
         row["plant"] == "ideal" else (", beam fb on" if row["feedback"] else ", beam fb off")
     cond = "-" if row["plant"] == "ideal" else row["condition"].upper()
@@ -164,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="task.moment_bandwidth_ratio values, comma-separated")
     parser.add_argument("--json", help="write every number here")
     args = parser.parse_args(argv)
-    ratios = tuple(float(r) for r in args.ratios.split(","))
+    ratios = tuple(float(r) for r in args.ratios.split(",") if r.strip())
     rows = []
     for point in grid(ratios):
         rows.append(measure(point, ntrial=args.trials, seed=args.seed, chunk=args.chunk))

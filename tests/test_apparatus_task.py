@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from controllers import beam
 from ipms_mj import config as config_mod
 from ipms_mj import runner
-from ipms_mj.config import law_params
+from ipms_mj.config import law_params, presets
 from ipms_mj.plants import mjcf
 from ipms_mj.plants.params import ApparatusParams
 from ipms_mj.runner import Plant
@@ -40,6 +40,10 @@ def test_default_beam_gains_follow_their_argument():
     # the config holds them to 3 significant digits: within 0.1 %
     assert_allclose(task.beam_kp_n_m_per_rad, kp, rtol=1e-3)
     assert_allclose(task.beam_kd_n_m_s_per_rad, kd, rtol=1e-3)
+    level = presets.preset("moving-level").task  # the same argument at its own ratio
+    kp, kd = beam.pd_gains(inertia, level.moment_bandwidth_ratio * omega_n)
+    assert_allclose(level.beam_kp_n_m_per_rad, kp, rtol=1e-3)
+    assert_allclose(level.beam_kd_n_m_s_per_rad, kd, rtol=1e-3)
 
 
 def test_beam_feedback_sets_the_moment_target_from_the_measured_beam():
