@@ -20,7 +20,7 @@ observer's theta_hat, omega_hat (`controllers.kernels.beam_observe_trial`).
 (An integrated random walk for d, which also corrects the moment's rate,
 was tried: with its intensity from the same kind of argument its bandwidth
 is ~20 rad/s instead of ~90 and on the apparatus it held the beam worse,
-docs/moving_law.md section 4.)
+docs/moving.md section 1.4.)
 
 Intensity, from an argument (`moment_error_intensity`): e is the moment of
 the agents' steady Kalman errors, a process of variance s^2 and

@@ -22,7 +22,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "consensus": {"eta": 6.0},
         "shares": {"fixed": [0.2562, 0.2458, 0.2118, 0.2861]},
     },
-    # The free seesaw held level (docs/moving_law.md section 4): the beam free,
+    # The free seesaw held level (docs/moving.md section 1.4): the beam free,
     # the force + moment law with beam feedback and its observer, the moment
     # held LEVEL_RATIO times faster than the total, the PD's gains by their
     # bandwidth argument at that ratio (`controllers.beam.pd_gains` with the
