@@ -10,8 +10,7 @@ import numpy as np
 from controllers.law import LawParams
 from ipms_mj.analysis.errors import AnalysisError, check_time
 from ipms_mj.analysis.signals import window_slice
-from ipms_mj.config import Config, ConfigError
-from ipms_mj.config import law_params, process_cov
+from ipms_mj.config import Config, ConfigError, law_params, process_cov
 from ipms_mj.theory.filtering import FilterModel, filter_model, window_weights
 from ipms_mj.theory.modes import Modes, decompose
 
