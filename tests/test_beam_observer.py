@@ -90,6 +90,8 @@ def test_kernels_are_the_observers_update_and_prediction():
     rng = np.random.default_rng(3)
     state, post = rng.normal(size=NSTATE), rng.normal(size=(2, 1, 4))
     angle, rate = 0.01, -0.2
+    # the same products summed in another order: a few ulps of O(1) states,
+    # within rtol 1e-14 (about 45 ulps) plus 1e-16 for entries near zero
     expected = state + obs.gain @ (np.array([angle, rate]) - H @ state)
     kernels.beam_observe_trial(obs.packed, angle, rate, state)
     assert_allclose(state, expected, rtol=1e-14, atol=1e-16)

@@ -107,6 +107,8 @@ def test_disagreement_in_null_j_vanishes_at_the_shares(case, graph, tmp_path):
     proj = task_space.null_projector(law.jacobian)
     steady = np.linalg.pinv(law.jacobian) @ law.targets + y_t * proj @ shares
     dev = steady - y_t * shares
+    # an identity of the feasible set; pinv and the projector on O(1) entries round
+    # to ~1e-15 relative of |steady| ~ 10 N: 1e-9 N leaves a factor 1e5
     assert_allclose(dev, dev.mean(), atol=1e-9)
     # The slowest null-space mode decays as e^{slow t} from |x(0)| <= |y*|, its
     # constant ~1.02 (tests/test_theorems.py), the 100 Hz steps move the pole
@@ -115,7 +117,9 @@ def test_disagreement_in_null_j_vanishes_at_the_shares(case, graph, tmp_path):
     bound = 2 * 1.02 * np.abs(steady).max() * np.sqrt(cfg.nagent) * np.exp(slow * trials.t[-1])
     assert bound < 1e-6
     assert np.abs(proj @ (final - steady)).max() < bound
-    assert_allclose(final @ law.jacobian.T, law.targets, atol=1e-6)  # each target met
+    # each target met: the task variables decay like the null-space mode bounded
+    # above (the task loops are the faster ones), so within `bound` < 1e-6 of it
+    assert_allclose(final @ law.jacobian.T, law.targets, atol=1e-6)
 
 
 def test_predict_refuses_a_jacobian_without_orthogonal_modes(tmp_path):

@@ -7,9 +7,8 @@ estimation) in `controllers.settings`, the analyses' in
 shares' in `controllers.shares`, and here the run's own (trial, agents,
 recording). This module composes them (`_SECTIONS`, `Config`), checks what
 spans sections, reads and writes TOML and parses ``--set``. Dotted keys
-(``consensus.eta``) name ``section.field``;
-they are what ``ipms-mj config show`` prints and what ``--set`` accepts. A bad
-value raises `ConfigError` (`controllers.checks`) with one line naming the
+(``consensus.eta``) name ``section.field``; they are what ``ipms-mj config
+show`` prints and what ``--set`` accepts. A bad value raises `ConfigError` (`controllers.checks`) with one line naming the
 key, the allowed range and the value.
 """
 
