@@ -8,8 +8,9 @@ shares' in `controllers.shares`, and here the run's own (trial, agents,
 recording). This module composes them (`_SECTIONS`, `Config`), checks what
 spans sections, reads and writes TOML and parses ``--set``. Dotted keys
 (``consensus.eta``) name ``section.field``; they are what ``ipms-mj config
-show`` prints and what ``--set`` accepts. A bad value raises `ConfigError` (`controllers.checks`) with one line naming the
-key, the allowed range and the value.
+show`` prints and what ``--set`` accepts. A bad value raises `ConfigError`
+(`controllers.checks`) with one line naming the key, the allowed range and the
+value.
 """
 
 from __future__ import annotations
