@@ -33,7 +33,7 @@ def test_task_and_moment_are_the_jacobian_rows_of_the_true_force(jacobian):
 
 def test_the_store_names_the_task_axis_and_signals_selects_them(tmp_path):
     specs = store.plant_signals(make_config(*SHORT), Plant.IDEAL)
-    assert specs["task"].dims == ("trial", "time", "task") and specs["task"].tail == (1,)
+    assert specs["task"].dims == ("trial", "time", "task_variable") and specs["task"].tail == (1,)
     assert specs["moment"].dims == ("trial", "time") and specs["moment"].tail == ()
     assert cli.main(["batch", "--out", str(tmp_path), "--trials", "2", "--signals",
                      "moment,force", "--set", *SHORT]) == 0

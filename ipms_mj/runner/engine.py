@@ -140,7 +140,7 @@ def _write_one(store: TrialStore, spec: RunSpec, index: int,
 
 def run_to_store(store: TrialStore, spec: RunSpec, *, client: Client | None = None,
                  progress: Progress | None = None) -> dict[int, str]:
-    """Simulate every chunk the store lacks and write each as it finishes.
+    """Simulate every chunk the store lacks, write each as it finishes, then consolidate.
 
     Args:
       store: a store created for this run (`TrialStore.create`, or opened to resume).
@@ -173,6 +173,7 @@ def run_to_store(store: TrialStore, spec: RunSpec, *, client: Client | None = No
                            f"{store.nchunk} chunks are written and kept: free space, then "
                            "run again with --resume") from None
         raise
+    store.consolidate()
     return failures
 
 

@@ -20,9 +20,10 @@ DTYPES = ("float64", "float32")
 PER_TRIAL_META = ("shares", "trial_index", "failed")
 """Per-trial arrays stored whatever the signals chosen (always in their own dtype)."""
 
-_OWN_AXIS = ("qpos", "task")
-"""Signals whose third axis is not the fingers but their own (``qpos``: the joints,
-``task``: the task variables)."""
+OWN_AXIS = {"qpos": "qpos_component", "task": "task_variable"}
+"""Signals whose third axis is not the fingers but their own, and its dimension name
+(``qpos``: the joint positions, ``task``: the task variables; not the signal's name, which
+xarray would read as a coordinate)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,7 +52,7 @@ def plant_signals(config: Config, plant: Plant) -> dict[str, SignalSpec]:
     specs = {}
     for name, arr in {**probe.signals, **probe.extra}.items():
         tail = arr.shape[2:]
-        third = () if not tail else ((name,) if name in _OWN_AXIS else ("finger",))
+        third = () if not tail else (OWN_AXIS.get(name, "finger"),)
         specs[name] = SignalSpec(name=name, dims=("trial", "time", *third), tail=tail)
     return specs
 

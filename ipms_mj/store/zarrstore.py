@@ -1,23 +1,27 @@
 """``trials.zarr``: a run's trials in a chunked, compressed Zarr v3 store, chunk by chunk.
 
 Layout (docs/scaling.md): one array per stored signal, dims (trial, time,
-finger) (``beam_angle``: (trial, time); ``qpos``: (trial, time, qpos)), the
-trial axis chunked by the run's chunk size and the other axes whole; the
-per-trial ``shares``, ``trial_index``, ``failed`` and ``failure`` (the message
-of a failed trial, "" otherwise) chunked alike; ``t``, ``desired``,
-``desired_rate`` (time) and ``agent_names`` (finger) written at creation; and
-``done`` (chunk), one Zarr chunk per run chunk: True once all of that run
-chunk's arrays are written. A run chunk is written as whole Zarr chunks
-(no read-modify-write), so writing it again is harmless and two workers never
-touch the same file. The group's attributes hold what the run was (config,
-seed, plant, trials, chunk size, signals, dtype) so a resume can refuse
-another run.
+finger) (``beam_angle``: (trial, time); ``qpos``: (trial, time,
+qpos_component); ``task``: (trial, time, task_variable)), the trial axis
+chunked by the run's chunk size and the other axes whole; the per-trial
+``shares``, ``trial_index``, ``failed`` and ``failure`` (the message of a
+failed trial, "" otherwise) chunked alike; ``t``, ``desired``,
+``desired_rate`` (time), ``agent_names`` (finger) and the coordinates
+``time`` (s), ``finger`` and ``trial`` written at creation; and ``done``
+(chunk), one Zarr chunk per run chunk: True once all of that run chunk's
+arrays are written. Every array carries CF ``units`` and ``long_name`` (`cf`).
+A run chunk is written as whole Zarr chunks (no read-modify-write), so writing
+it again is harmless and two workers never touch the same file. The group's
+attributes hold what the run was (config, seed, plant, trials, chunk size,
+signals, dtype) so a resume can refuse another run. A completed run's metadata
+is consolidated (`TrialStore.consolidate`), so xarray opens it without a warning.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,6 +31,7 @@ import zarr
 
 from ipms_mj.config import Config, law_params
 from ipms_mj.runner import Plant
+from ipms_mj.store import cf
 from ipms_mj.store.layout import PER_TRIAL_META, SignalSpec
 from ipms_mj.trials import AGENT_SIGNALS, Trials
 
@@ -80,22 +85,33 @@ class TrialStore:
         nstep, nagent = config.trial.nstep, config.nagent
         group = zarr.open_group(path, mode="w", zarr_format=3)
         chunk = min(chunk_size, ntrial)
+
+        def array(name: str, shape: tuple[int, ...], chunks: tuple[int, ...], dtype: Any,
+                  dims: tuple[str, ...]) -> zarr.Array:
+            return group.create_array(
+                name, shape=shape, chunks=chunks, dtype=dtype, dimension_names=dims,
+                compressors=_COMPRESSOR if dtype is not str else "auto",
+                fill_value="" if dtype is str else None, attributes=cf.attrs(name, config))
+
         for name in signals:
             spec = specs[name]
-            _array(group, name, (ntrial, nstep, *spec.tail), chunks=(chunk, nstep, *spec.tail),
-                   dtype=dtype, dims=spec.dims)
+            array(name, (ntrial, nstep, *spec.tail), (chunk, nstep, *spec.tail), dtype,
+                  spec.dims)
         for name, tail, kind in (("shares", (nagent,), "float64"), ("trial_index", (), "int64"),
                                  ("failed", (), "bool"), ("failure", (), str)):
-            _array(group, name, (ntrial, *tail), chunks=(chunk, *tail), dtype=kind,
-                   dims=("trial", "finger")[:1 + len(tail)])
-        nchunk = -(-ntrial // chunk_size)
-        _array(group, "done", (nchunk,), chunks=(1,), dtype="bool", dims=("chunk",))
+            array(name, (ntrial, *tail), (chunk, *tail), kind, ("trial", "finger")[:1 + len(tail)])
+        array("done", (-(-ntrial // chunk_size),), (1,), "bool", ("chunk",))
         desired = law_params(config).task.desired
-        for name, values in (("t", np.arange(nstep) * config.trial.dt_s),
-                             ("desired", desired[:, 0]), ("desired_rate", desired[:, 1])):
-            group.create_array(name, data=values, dimension_names=("time",))
-        _array(group, "agent_names", (nagent,), chunks=(nagent,), dtype=str, dims=("finger",))
-        group["agent_names"][:] = np.array(config.agents.names, dtype=object)
+        whole = {"t": np.arange(nstep) * config.trial.dt_s, "desired": desired[:, 0],
+                 "desired_rate": desired[:, 1],
+                 "time": np.arange(nstep) / config.trial.control_rate_hz,
+                 "trial": np.arange(ntrial, dtype=np.int64)}
+        for name, values in whole.items():
+            dim = "trial" if name == "trial" else "time"
+            array(name, values.shape, values.shape, values.dtype, (dim,))[:] = values
+        for name in ("agent_names", "finger"):
+            array(name, (nagent,), (nagent,), str, ("finger",))[:] = np.array(
+                config.agents.names, dtype=object)
         # Written last: a store killed while being created has no "run" and is not resumed.
         group.attrs.update({"format": FORMAT, "target_force_n": config.task.target_force_n,
                             "run_id": run_id,
@@ -182,6 +198,23 @@ class TrialStore:
             [trials.failures.get(int(k), "") for k in trials.trial_index], dtype=object)
         self.group["done"][index] = True
 
+    def consolidate(self) -> None:
+        """Write the consolidated metadata xarray opens without a warning; after the last chunk.
+
+        The store's metadata does not change after `create` (chunks write data
+        only), so a store consolidated once stays correct, also after a resume.
+
+        Raises:
+          ValueError: if a chunk is not marked done.
+        """
+        todo = np.flatnonzero(~self.done())
+        if len(todo):
+            raise ValueError(f"{self.path}: chunk {todo[0]} is not written; consolidate "
+                             "after the last")
+        with warnings.catch_warnings():  # that v3 has no consolidated metadata in its spec yet
+            warnings.simplefilter("ignore", zarr.errors.ZarrUserWarning)
+            zarr.consolidate_metadata(self.group.store)
+
     def iter_marked(self, signal: str = "force", *, dtype: str | None = "float64"
                     ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Stream one signal chunk by chunk, every trial, with its failure mark.
@@ -266,13 +299,6 @@ def run_attrs(config: Config, *, seed: int, plant: Plant, ntrial: int, chunk_siz
     """The store attribute ``run``: what a resume must match."""
     return {"config": config.to_dict(), "seed": seed, "plant": plant.value, "ntrial": ntrial,
             "chunk_size": chunk_size, "signals": list(signals), "dtype": dtype}
-
-
-def _array(group: zarr.Group, name: str, shape: tuple[int, ...], *, chunks: tuple[int, ...],
-           dtype: Any, dims: tuple[str, ...]) -> None:
-    group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, dimension_names=dims,
-                       compressors=_COMPRESSOR if dtype is not str else "auto",
-                       fill_value="" if dtype is str else None)
 
 
 def _flat(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
