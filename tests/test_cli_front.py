@@ -10,10 +10,12 @@ import subprocess
 import sys
 import textwrap
 import uuid
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import ipms_mj
 from ipms_mj import cli, entry
 from ipms_mj.cli import run_output
 from ipms_mj.store import provenance
@@ -30,14 +32,29 @@ def one_line_error(capsys, command: str) -> str:
     return err
 
 
+def checkout_git() -> dict:
+    """``commit`` and ``dirty`` of the checkout these tests (and, installed -e, ipms-mj) run from.
+
+    Asked of git itself, not of `provenance`; skips outside a git checkout.
+    """
+    root = Path(__file__).resolve().parents[1]
+    assert Path(ipms_mj.__file__).resolve().parents[1] == root, "ipms-mj not installed -e here"
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True, check=False)
+    if head.returncode != 0:
+        pytest.skip(f"{root} is not a git checkout: {head.stderr.strip()}")
+    status = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                             "--untracked-files=no"], capture_output=True, text=True, check=True)
+    return {"commit": head.stdout.strip(), "dirty": bool(status.stdout.strip())}
+
+
 def test_version_names_the_package_and_the_commit(capsys):
     with pytest.raises(SystemExit) as stop:
         cli.main(["--version"])
     assert stop.value.code == 0
     printed = capsys.readouterr().out.strip()
-    assert printed.startswith(f"ipms-mj {provenance.package_version()}")
-    commit = provenance.git_state()["commit"]
-    assert commit is None or commit in printed  # None: not run from a git checkout
+    assert printed.startswith(f"ipms-mj {provenance.package_version()} (git "
+                              f"{checkout_git()['commit']}")
 
 
 def test_run_json_records_provenance_and_every_file_the_run_id(tmp_path):
@@ -52,7 +69,7 @@ def test_run_json_records_provenance_and_every_file_the_run_id(tmp_path):
                                   "sha256": hashlib.sha256(config.read_bytes()).hexdigest()}
     assert run["set"] == SHORT[1:]
     assert run["preset"] is None  # a --config run without --preset
-    assert run["git"] == provenance.git_state()
+    assert run["git"] == checkout_git()
     assert run["versions"]["ipms-mj"] == provenance.package_version()
     assert json.loads((out / "summary.json").read_text())["run_id"] == run["run_id"]
     import rerun.chunk as rc  # noqa: PLC0415 (only this test reads a recording)

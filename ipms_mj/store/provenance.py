@@ -10,8 +10,9 @@ import subprocess
 import uuid
 from pathlib import Path
 
-SOURCE_ROOT = Path(__file__).resolve().parent.parent
-"""Where the package's source lives: a git checkout's root when installed with ``pip -e``."""
+SOURCE_ROOT = Path(__file__).resolve().parents[2]
+"""The directory holding the package ``ipms_mj`` (this file is ipms_mj/store/provenance.py):
+a git checkout's root when installed with ``pip -e``."""
 
 
 def versions() -> dict[str, str]:
