@@ -65,15 +65,34 @@ def test_simulate_rrd_path_and_no_rrd(tmp_path):
         cli.main(["simulate", "--rrd", str(tmp_path / "y.rrd"), "--no-rrd"])
 
 
-@pytest.mark.parametrize("command", [["simulate"], ["batch", "--trials", "2"]])
-def test_unwritable_rrd_fails_before_the_run(tmp_path, capsys, command):
-    out, rrd = tmp_path / "out", tmp_path / "missing" / "r.rrd"
+@pytest.mark.parametrize("command", [["simulate"], ["batch", "--trials", "2"], ["compare"]])
+def test_unwritable_rrd_fails_before_the_run_and_leaves_nothing_behind(tmp_path, capsys,
+                                                                       command):
+    (tmp_path / "file").write_text("not a directory")
+    out, rrd = tmp_path / "runs" / "out", tmp_path / "file" / "r.rrd"
     code = cli.main([*command, "--out", str(out), "--rrd", str(rrd), *SHORT])
     assert code == cli.EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert err.startswith(f"ipms-mj {command[0]}: error: --rrd: cannot write a recording to {rrd}")
-    assert not (out / "trials.npz").exists()
+    assert sorted(tmp_path.iterdir()) == [tmp_path / "file"]  # no --out, no runs/ left
+
+
+def test_batch_creates_the_rrd_directory_as_docs_recording_shows(tmp_path, capsys):
+    rrd = tmp_path / "runs" / "b" / "first.rrd"  # neither runs/ nor runs/b exists
+    assert cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "runs" / "batch"),
+                     "--rrd", str(rrd), *SHORT]) == 0
+    assert trial_roots(rrd) == {"trial_0"}
+
+
+def test_a_refused_batch_removes_the_directories_it_created(tmp_path, capsys):
+    (tmp_path / "kept").mkdir()  # there before: stays, although empty
+    code = cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "kept" / "batch"),
+                     "--rrd", str(tmp_path / "kept" / "new" / "r.rrd"), "--signals", "nope",
+                     *SHORT])
+    assert code == cli.EXIT_BAD_INPUT  # refused after --out and --rrd's directory were made
+    assert "--signals: must be a comma-separated subset" in capsys.readouterr().err
+    assert sorted(tmp_path.rglob("*")) == [tmp_path / "kept"]
 
 
 def test_batch_records_the_given_trials(tmp_path, capsys):

@@ -43,6 +43,7 @@ from ipms_mj.cli.common import (
     SUMMARY_NAME,
     InputError,
     config_args,
+    end_made_dirs,
     resolve_config,
 )
 from ipms_mj.entry import stopped
@@ -111,6 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _COMMANDS[args.command](args)
     except (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError,
             engine.ClusterError) as err:
+        end_made_dirs(remove=True)
         print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
@@ -121,3 +123,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\nipms-mj {args.command}: {what}; files already written are complete, "
               "none is half-written (a sweep or a batch resumes with --resume)", file=sys.stderr)
         return code
+    finally:
+        end_made_dirs(remove=False)  # a run's directories are its own once it ran

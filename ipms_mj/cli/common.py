@@ -176,10 +176,37 @@ class ProgressBar:
             self(self.total - self.done)
 
 
+_MADE_DIRS: list[Path] = []
+"""Directories this command created (`make_dirs`), outermost first."""
+
+
+def make_dirs(path: Path) -> None:
+    """``mkdir -p`` `path`, remembering the directories it creates for `end_made_dirs`.
+
+    Raises:
+      OSError: from the file system.
+    """
+    _MADE_DIRS.extend(reversed([p for p in (path, *path.parents) if not p.exists()]))
+    path.mkdir(parents=True, exist_ok=True)
+
+
+def end_made_dirs(*, remove: bool) -> None:
+    """Forget the directories `make_dirs` created; with `remove`, first remove them.
+
+    Only those still empty go, innermost first: a command that refused its
+    input (`remove`) leaves nothing behind.
+    """
+    while _MADE_DIRS:
+        path = _MADE_DIRS.pop()
+        if remove:
+            with contextlib.suppress(OSError):  # not empty, or never made
+                path.rmdir()
+
+
 def prepare_out(path: Path) -> Path:
     """Create the output directory `path`, or fail naming --out."""
     try:
-        path.mkdir(parents=True, exist_ok=True)
+        make_dirs(path)
     except OSError as err:
         raise InputError(f"--out {path}: cannot create directory: {err.strerror}") from None
     if not os.access(path, os.W_OK):
@@ -205,10 +232,12 @@ def default_rrd(args: argparse.Namespace, out: Path) -> Path | None:
 
 
 def checked_rrd(path: Path) -> Path:
-    """`path`, once a recording can be written there (imports rerun, ~0.5 s)."""
+    """`path`, its directory created, once a recording can be written there (imports rerun)."""
     from ipms_mj import record  # noqa: PLC0415 (rerun's import is slow: only when recording)
 
     try:
+        with contextlib.suppress(OSError):  # check_writable names what is wrong
+            make_dirs(path.parent)
         return record.check_writable(path)
     except ValueError as err:
         raise InputError(f"--rrd: {err}") from None
