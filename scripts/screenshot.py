@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Screenshot of a Rerun recording at a given sim time, by the bundled viewer run headless.
 
-Usage: scripts/screenshot.py RECORDING --time T --out PNG [--width W --height H]
+Usage: .venv/bin/python scripts/screenshot.py RECORDING --time T --out PNG [--width W --height H]
 
 Needs a Vulkan driver (on a machine without a GPU, Mesa's lavapipe: run
 scripts/ci_system_deps.sh); no X server. See docs/recording.md.
@@ -12,7 +12,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ipms_mj.record.viewer import screenshot
+try:
+    from ipms_mj.record.viewer import screenshot
+except ModuleNotFoundError as err:  # run by the shebang's Python, not the venv's
+    if err.name != "ipms_mj":
+        raise
+    print(f"{sys.argv[0]}: ipms-mj is not installed in {sys.executable}; run it with the "
+          f"Python it is installed in: .venv/bin/python scripts/screenshot.py ... "
+          "(scripts/setup.sh makes .venv)", file=sys.stderr)
+    sys.exit(2)
 
 
 def main(argv: list[str] | None = None) -> int:

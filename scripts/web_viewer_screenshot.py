@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """Screenshot a page (Rerun's web viewer) in headless Chromium: a manual check, not a CI test.
 
-    scripts/web_viewer_screenshot.py URL OUT.png [--wait 25] [--width 1280 --height 720]
+    .venv/bin/python scripts/web_viewer_screenshot.py URL OUT.png [--wait 25]
+        [--width 1280 --height 720]
 
 Needs Debian's chromium (``apt-get install -y chromium``); CI does not. The
 wasm viewer takes seconds to load, which Chromium's own ``--screenshot`` does
@@ -26,7 +27,15 @@ import sys
 import tempfile
 import time
 
-from ipms_mj.atomic import atomic_open
+try:
+    from ipms_mj.atomic import atomic_open
+except ModuleNotFoundError as err:  # run by the shebang's Python, not the venv's
+    if err.name != "ipms_mj":
+        raise
+    print(f"{sys.argv[0]}: ipms-mj is not installed in {sys.executable}; run it with the "
+          f"Python it is installed in: .venv/bin/python scripts/web_viewer_screenshot.py ... "
+          "(scripts/setup.sh makes .venv)", file=sys.stderr)
+    sys.exit(2)
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",

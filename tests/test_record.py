@@ -604,3 +604,16 @@ def test_a_screenshot_that_cannot_be_taken_fails_and_stops_the_viewer(
     assert len(started) == 1
     assert not psutil.pid_exists(started[0])
     assert not (tmp_path / "shot.png").exists()
+
+
+@pytest.mark.parametrize("script", ["screenshot.py", "web_viewer_screenshot.py"])
+def test_a_screenshot_script_run_by_another_python_says_to_use_the_venvs(tmp_path, script):
+    # As its shebang would run it: by a Python without ipms-mj (-I -S: no site-packages).
+    path = SCREENSHOT.parent / script
+    result = subprocess.run([sys._base_executable, "-I", "-S", str(path), "--help"],
+                            capture_output=True, text=True, check=False, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"{path}: ipms-mj is not installed in {sys._base_executable}; run it with the "
+        f"Python it is installed in: .venv/bin/python scripts/{script} ... (scripts/setup.sh "
+        "makes .venv)"]
