@@ -4,7 +4,8 @@ Modules, one job each:
 
 - `layout`: what a plant returns per trial (`plant_signals`), ``--signals``, ``--dtype``.
 - `zarrstore`: `TrialStore`, the Zarr v3 store: create, write a chunk and mark
-  it done, check a resume, stream chunks, read back.
+  it done, check a resume, stream chunks, read back, consolidate.
+- `cf`: the CF attributes (``units``, ``long_name``) of its arrays.
 - `budget`: the memory and disk a run needs, checked before it starts.
 - `reader`: `load_trials` (either format), `load_forces` (for ``analyze``).
 """
