@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import itertools
 import re
 import shlex
 import subprocess
@@ -129,3 +131,30 @@ def test_public_names_resolve_and_import_is_light():
         ipms_mj.nonexistent  # noqa: B018
     code = "import sys, ipms_mj; sys.exit('mujoco' in sys.modules or 'numba' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def _first_column_names(text: str, header: str) -> set[str]:
+    """The names in backticks in the first column of the Markdown table headed ``| header |``.
+
+    A cell's name is the first identifier of each backticked span (`preset(name)`
+    gives ``preset``, `fit-trial DATA --trial K` gives ``fit-trial``).
+    """
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {header} |"))
+    names = set()
+    for line in itertools.takewhile(lambda row: row.startswith("|"), lines[start + 2:]):
+        cell = line.split("|")[1]
+        names.update(re.match(r"[\w-]*", span).group() for span in re.findall(r"`([^`]+)`", cell))
+    return names
+
+
+def test_api_table_names_every_public_name():
+    names = _first_column_names((ROOT / "docs" / "api.md").read_text(), "name")
+    assert set(ipms_mj.__all__) <= names, sorted(set(ipms_mj.__all__) - names)
+
+
+def test_cli_table_names_every_command():
+    commands = next(action.choices for action in cli.build_parser()._actions
+                    if isinstance(action, argparse._SubParsersAction))
+    names = _first_column_names((ROOT / "docs" / "cli.md").read_text(), "command")
+    assert set(commands) <= names, sorted(set(commands) - names)

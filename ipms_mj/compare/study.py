@@ -34,8 +34,8 @@ def study_tables(summary: Mapping[str, Any]) -> dict[str, Any]:
 
     Returns:
       ``n_trials`` analysed, ``rmse`` {mean, se (N), team_output}, ``pca``
-      {explained_variance_pct (%), angle_deg (deg), per PC}, ``ucm``
-      {across_trials, pooled: {v_ucm, v_ort, v_tot (N^2), dv, dvz}}, the
+      {explained_variance_pct (%), angle_deg (deg), per PC; trial_means}, ``ucm``
+      {across_trials, pooled, trial_means: {v_ucm, v_ort, v_tot (N^2), dv, dvz}}, the
       failed trials left out and the outliers dropped: the summary's own numbers;
       ``between_persons`` (and ``ucm_force_moment``) where the summary has them.
     """
