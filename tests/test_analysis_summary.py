@@ -44,7 +44,7 @@ def test_schema_keys_and_json():
     assert set(summary["step_fit"]) == {"zeta", "omega_n"}
     for param in summary["step_fit"].values():
         assert set(param) == {"mean", "sd"}
-    assert set(summary["estimates"]) == {"c_m", "r"}
+    assert set(summary["estimates"]) == {"c_m", "transient_var_n2", "r"}
     assert summary["n_trials"] == 8 and len(summary["rmse"]["per_trial"]) == 8
     assert np.shape(summary["estimates"]["c_m"]) == (N, N)
     text = json.dumps(summary, allow_nan=False)  # no NaN or inf
@@ -94,7 +94,7 @@ def test_filter_choice_is_applied_and_reported():
     assert filtered["settings"]["filter"]["zero_phase_gain_at_cutoff_db"] == pytest.approx(
         -6.02, abs=0.005)
     # White noise of 0.05 N per finger over 0-100 Hz; a 15 Hz filter keeps ~15 % of it.
-    assert filtered["estimates"]["r"] < 0.5 * raw["estimates"]["r"]
+    assert filtered["estimates"]["transient_var_n2"] < 0.5 * raw["estimates"]["transient_var_n2"]
     zero_phase = summarize(t, force, target_force_n=5.0, cutoff_convention="zero_phase",
                            **WINDOWS)
     assert zero_phase["settings"]["filter"]["zero_phase_gain_at_cutoff_db"] == pytest.approx(
@@ -200,3 +200,18 @@ def test_one_trial_has_no_statistics_across_trials():
     assert one["rmse"]["per_trial"] == both["rmse"]["per_trial"][:1]
     json.dumps(one, allow_nan=False)
     assert "needs 2 or more trials" in format_report(one)
+
+
+def test_transient_variance_is_named_apart_from_the_ucm_ratio():
+    # estimates.r (the noise variance R) reads as the UCM ratio r: its name is
+    # transient_var_n2, "r" an alias kept for old scripts; the readers use the name.
+    from ipms_mj.compare.comparison import _analysis_rows  # noqa: PLC0415 (a reader)
+
+    t, force = _batch()
+    summary = summarize(t, force, target_force_n=5.0, **WINDOWS)
+    est = summary["estimates"]
+    assert est["transient_var_n2"] == np.mean(summary["details"]["estimates"]["r_per_finger"])
+    assert est["r"] == est["transient_var_n2"]
+    del est["r"]
+    assert f"{est['transient_var_n2']:.4g} N^2" in format_report(summary)
+    assert ("R (transient variance)", "N^2", est["transient_var_n2"]) in _analysis_rows(summary)

@@ -29,7 +29,7 @@ SCHEMA = {
     "ucm": {mode: dict.fromkeys(("v_ucm", "v_ort", "v_tot", "dv", "dvz"))
             for mode in ("across_trials", "pooled", "trial_means")},
     "step_fit": {"zeta": {"mean": None, "sd": None}, "omega_n": {"mean": None, "sd": None}},
-    "estimates": {"c_m": None, "r": None},
+    "estimates": {"c_m": None, "transient_var_n2": None, "r": None},
 }
 
 

@@ -89,7 +89,7 @@ def format_report(summary: dict) -> str:
         lines.append(f"  R^2 median {float(np.median(r2)):.4f}, min {min(r2):.4f}; "
                      f"not converged: {bad if bad else 'none'}")
     est = summary["estimates"]
-    lines += ["", f"R (variance in the transient window): {est['r']:.4g} N^2",
+    lines += ["", f"R (variance in the transient window): {est['transient_var_n2']:.4g} N^2",
               "C_m (within-trial covariance, steady window), N^2:"]
     lines += ["  " + "  ".join(f"{v:9.4g}" for v in row) for row in est["c_m"]]
     return "\n".join(lines)

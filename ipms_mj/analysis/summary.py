@@ -160,13 +160,15 @@ def _summary(plan: Plan, sub: Subspaces, tot: Totals) -> dict:
     rmse_mean, rmse_se = (mean_and_se(tot.rmse, what="the RMSE") if several
                           else (float(tot.rmse[0]), None))
     names = plan.names(sub.nagent)
+    transient_var_n2 = float(tot.r_per_finger.mean())  # the model's R, estimated
     summary = {
         "n_trials": len(tot.ids),
         "rmse": {"mean": rmse_mean, "se": rmse_se, "per_trial": _floats(tot.rmse)},
         "pca": {**_pca_dict(pcs), "trial_means": _pca_dict(pcs_means)},
         "ucm": {mode: _ucm_dict(result) for mode, result in ucm.items()},
         "step_fit": {"zeta": _mean_sd(tot.fit.zeta), "omega_n": _mean_sd(tot.fit.omega_n)},
-        "estimates": {"c_m": _floats(tot.c_m), "r": float(tot.r_per_finger.mean())},
+        "estimates": {"c_m": _floats(tot.c_m), "transient_var_n2": transient_var_n2,
+                      "r": transient_var_n2},  # "r": the old name, an alias for old scripts
         "settings": _settings(plan, sub, names),
         "trials": {
             "n_in": tot.n_in, "ids": tot.ids,

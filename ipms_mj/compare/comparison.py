@@ -165,7 +165,7 @@ def _analysis_rows(summary: Mapping[str, Any]) -> list[tuple[str, str, float | N
     fit = summary["step_fit"]
     rows += [(f"step fit {name} {stat}", unit, fit[name][stat])
              for name, unit in (("zeta", ""), ("omega_n", "rad/s")) for stat in ("mean", "sd")]
-    rows.append(("R (transient variance)", "N^2", summary["estimates"]["r"]))
+    rows.append(("R (transient variance)", "N^2", summary["estimates"]["transient_var_n2"]))
     names = summary.get("settings", {}).get("agent_names")
     c_m = summary["estimates"]["c_m"]
     names = names or [f"f{i}" for i in range(len(c_m))]
