@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import io
 import itertools
 import re
 import shlex
@@ -22,18 +24,69 @@ ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 SETUP_RUN = "sh scripts/setup.sh && .venv/bin/ipms-mj simulate"
 SETUP_TEST = "sh scripts/setup.sh && .venv/bin/python -m pytest"
-PREFIX = ".venv/bin/ipms-mj "
+PAGES = ["README.md", *(f"docs/{p.name}" for p in sorted((ROOT / "docs").glob("*.md")))]
+PREFIXES = (".venv/bin/ipms-mj ", "ipms-mj ")
+
+# Shell blocks. Every ```sh block of README.md and docs/*.md is run by
+# test_shell_line_runs, line by line in page order, in one temporary directory
+# per page (with the inputs its commands name, _INPUTS), each ipms-mj line
+# through cli.main and shortened (_shortened). A block that cannot run cheaply
+# (a viewer, a second machine, setup.sh) has, on the line right before its fence,
+#     <!-- illustrative: why -->
+# and is only parsed (test_every_documented_command_parses). A line that fails
+# until a fix lands elsewhere is in _XFAIL (page, a part of its text): strict,
+# so that the fix shows as XPASS and its entry is removed; one whose failure
+# costs seconds of work is not run (run=False) until its entry is removed.
+_BLOCK = re.compile(r"^(?:<!-- illustrative: (?P<why>.*?) -->\n)?```sh\n(?P<body>.*?)^```",
+                    re.M | re.S)
+_XFAIL = {  # (page, part of the line): (why, run)
+    ("docs/fit.md", "shares.covariance"): (
+        "the C_m fit exits 2 (shares.covariance not finite), after 15 s of fitting", False),
+    ("docs/recording.md", "--rrd runs/b/"): (
+        "--rrd does not create its directory runs/b", True),
+}
+SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
+         "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
+"""1 s at 200 Hz, windows inside it: what every simulating command gets appended."""
 
 
-def _commands(text: str) -> list[list[str]]:
-    """The ``ipms-mj`` command lines of the ``sh`` blocks of a Markdown text, as argv lists."""
+@dataclasses.dataclass(frozen=True)
+class ShellLine:
+    """A command line of a ``sh`` block: page, line number, text, and why it is not run."""
+
+    page: str
+    lineno: int
+    text: str
+    illustrative: str | None
+
+
+def _shell_lines(page: str) -> list[ShellLine]:
+    """The lines of the ``sh`` blocks of a page, blank lines and comments left out."""
+    text = (ROOT / page).read_text()
     out = []
-    for block in re.findall(r"```sh\n(.*?)```", text, re.S):
-        for line in block.splitlines():
-            if line.startswith(PREFIX):
-                words = shlex.split(line[len(PREFIX):], comments=True)
-                out.append(words[:words.index(">")] if ">" in words else words)
+    for block in _BLOCK.finditer(text):
+        first = text.count("\n", 0, block.start("body")) + 1
+        out += [ShellLine(page, first + k, line, block.group("why"))
+                for k, line in enumerate(block.group("body").splitlines())
+                if line.strip() and not line.lstrip().startswith("#")]
     return out
+
+
+def _argv(line: str) -> tuple[list[str], str | None] | None:
+    """An ``ipms-mj`` line's argv and the file its stdout goes to (``> FILE``); None if another."""
+    prefix = next((p for p in PREFIXES if line.startswith(p)), None)
+    if prefix is None:
+        return None
+    words = shlex.split(line[len(prefix):], comments=True)
+    words = words[:-1] if words[-1:] == ["&"] else words
+    if ">" in words:
+        return words[:words.index(">")], words[words.index(">") + 1]
+    return words, None
+
+
+def _commands(page: str) -> list[list[str]]:
+    """The ``ipms-mj`` command lines of the ``sh`` blocks of a page, as argv lists."""
+    return [found[0] for line in _shell_lines(page) if (found := _argv(line.text))]
 
 
 def test_readme_is_a_front_page_with_the_ci_commands():
@@ -51,30 +104,10 @@ def test_readme_is_a_front_page_with_the_ci_commands():
 
 def test_every_documented_command_parses():
     parser = cli.build_parser()
-    docs = [README, *(p.read_text() for p in sorted((ROOT / "docs").glob("*.md")))]
-    commands = [argv for text in docs for argv in _commands(text)]
-    assert len(_commands(README)) >= 5
+    commands = [argv for page in PAGES for argv in _commands(page)]
+    assert len(_commands("README.md")) >= 5
     for argv in commands:
         parser.parse_args(argv)  # SystemExit (exit 2) on a stale option
-
-
-def test_readme_worked_example_runs(tmp_path, monkeypatch, capsys):
-    # The ideal-plant commands, shortened (the last --trials and --set win) to 1 s at 200 Hz.
-    monkeypatch.chdir(tmp_path)
-    short = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
-             "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
-    commands = _commands(README)
-    show = next(argv for argv in commands if argv[:2] == ["config", "show"])
-    capsys.readouterr()
-    assert cli.main(show) == 0
-    Path("rep.toml").write_text(capsys.readouterr().out)
-    batch = next(argv for argv in commands if argv[0] == "batch" and "--plant" not in argv)
-    assert cli.main([*batch, "--trials", "2", *short]) == 0
-    analyze = next(argv for argv in commands if argv[0] == "analyze")
-    assert cli.main([*analyze, "--window-steady", "0.5", "1", "--window-transient",
-                     "0.2", "0.5"]) == 0
-    simulate = next(argv for argv in commands if argv[0] == "simulate")
-    assert cli.main([*simulate, "--plant", "ideal", "--no-rrd", *short]) == 0
 
 
 def test_config_reference_is_generated():
@@ -158,3 +191,104 @@ def test_cli_table_names_every_command():
                     if isinstance(action, argparse._SubParsersAction))
     names = _first_column_names((ROOT / "docs" / "cli.md").read_text(), "command")
     assert set(commands) <= names, sorted(set(commands) - names)
+
+
+def _ipms(argv: list[str], stdout_to: str | None = None) -> int:
+    """``ipms-mj ARGV`` in-process; its stdout written to `stdout_to` if given."""
+    if stdout_to is None:
+        return cli.main(argv)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = cli.main(argv)
+    Path(stdout_to).write_text(out.getvalue())
+    return code
+
+
+def _shortened(argv: list[str]) -> list[str]:
+    """`argv` made cheap by options appended (the last --set, --trials, window ... wins)."""
+    command, extra = argv[0], []
+    if command in ("simulate", "batch", "compare", "sweep", "reproduce", "predict"):
+        extra += SHORT
+    if command in ("batch", "compare", "sweep", "reproduce"):  # 2, or enough to record
+        recorded = argv[argv.index("--rrd-trials") + 1:] if "--rrd-trials" in argv else []
+        recorded = [int(k) for k in itertools.takewhile(str.isdigit, recorded)]
+        extra += ["--trials", str(max([1, *recorded]) + 1)]
+    if command == "analyze":
+        extra += ["--window-steady", "0.5", "1", "--window-transient", "0.2", "0.5"]
+    if command == "fit-trial":
+        extra += ["--repeats", "2", "--per-repeat", "1", "--window", "0", "1"]
+    if command == "fit":
+        extra += ["--window-steady", "1", "2", "--window-step", "0", "0.5"]
+        extra += ["--bootstrap", "2"] if "--bootstrap" in argv else []
+    return [*argv, *extra]
+
+
+def _analysis_inputs(text: str) -> None:
+    """docs/analysis.md's inputs: the README's runs/ring (shortened), lab.csv, its moment.csv."""
+    assert _ipms(["batch", "--out", "runs/ring", *SHORT, "--trials", "2"]) == 0
+    assert _ipms(["export", "runs/ring", "--to", "csv", "--out", "lab.csv"]) == 0
+    Path("moment.csv").write_text(re.search(r"`moment.csv` is\n\n```\n(.*?)```", text,
+                                            re.S).group(1))
+
+
+def _fit_inputs(text: str) -> None:  # noqa: ARG001 (the page's text, unused here)
+    """docs/fit.md's runs/batch: 20 trials (a fit of 12 parameters needs 13) of 2 s at 100 Hz."""
+    assert _ipms(["batch", "--trials", "20", "--set", "trial.duration_s=2",
+                  "trial.control_rate_hz=100", "analysis.steady_s=[1,2]",
+                  "analysis.transient_s=[0.2,1]"]) == 0
+
+
+_INPUTS = {"docs/analysis.md": _analysis_inputs, "docs/fit.md": _fit_inputs}
+_RUN = [line for page in PAGES for line in _shell_lines(page) if line.illustrative is None]
+
+
+def _xfail(line: ShellLine) -> tuple[str, bool] | None:
+    """(why, run) of a line expected to fail, or None."""
+    return next((entry for (page, part), entry in _XFAIL.items()
+                 if line.page == page and part in line.text), None)
+
+
+def test_shell_blocks_are_runnable_or_illustrative():
+    assert len(_RUN) >= 20 and sum(line.page == "README.md" for line in _RUN) >= 6
+    for line in _RUN:
+        assert _argv(line.text), (f"{line.page}:{line.lineno}: {line.text!r} is not an ipms-mj "
+                                  "command: mark its block <!-- illustrative: why -->")
+    for page in PAGES:
+        for line in _shell_lines(page):
+            assert line.illustrative != "", f"{page}:{line.lineno}: illustrative needs a reason"
+    for (page, part) in _XFAIL:
+        assert any(line.page == page and part in line.text for line in _RUN), (page, part)
+
+
+@pytest.fixture(scope="module")
+def page_dirs(tmp_path_factory):
+    """Each page's working directory and the lines already run there."""
+    made: dict[str, tuple[Path, set]] = {}
+
+    def page_dir(page: str) -> tuple[Path, set]:
+        if page not in made:
+            made[page] = (tmp_path_factory.mktemp(Path(page).stem), set())
+        return made[page]
+
+    return page_dir
+
+
+@pytest.mark.parametrize("line", [
+    pytest.param(line, id=f"{line.page}:{line.lineno}",
+                 marks=[pytest.mark.xfail(strict=True, reason=xf[0], run=xf[1])]
+                 if (xf := _xfail(line)) else []) for line in _RUN])
+def test_shell_line_runs(line, page_dirs, monkeypatch):
+    directory, done = page_dirs(line.page)
+    monkeypatch.chdir(directory)
+    if "inputs" not in done and line.page in _INPUTS:
+        _INPUTS[line.page]((ROOT / line.page).read_text())
+    done.add("inputs")
+    earlier = [e for e in _RUN if e.page == line.page and e.lineno < line.lineno]
+    for before in earlier:  # what this line reads (already run, unless selected alone)
+        if before.lineno not in done and _xfail(before) is None:
+            argv, stdout_to = _argv(before.text)
+            assert _ipms(_shortened(argv), stdout_to) == 0, f"{before.page}:{before.lineno}"
+            done.add(before.lineno)
+    argv, stdout_to = _argv(line.text)
+    done.add(line.lineno)
+    assert _ipms(_shortened(argv), stdout_to) == 0
