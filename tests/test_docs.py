@@ -1,4 +1,5 @@
-"""The front door: README's commands, the generated config reference, the API example."""
+"""The front door: every shell block of the README and docs/ runs, the tables of public
+names are complete, the config reference is generated, the API example runs."""
 
 from __future__ import annotations
 
@@ -262,12 +263,14 @@ def test_shell_blocks_are_runnable_or_illustrative():
 
 @pytest.fixture(scope="module")
 def page_dirs(tmp_path_factory):
-    """Each page's working directory and the lines already run there."""
-    made: dict[str, tuple[Path, set]] = {}
+    """Each page's working directory, with its inputs, and the line numbers already run there."""
+    made: dict[str, tuple[Path, set[int]]] = {}
 
-    def page_dir(page: str) -> tuple[Path, set]:
+    def page_dir(page: str) -> tuple[Path, set[int]]:
         if page not in made:
             made[page] = (tmp_path_factory.mktemp(Path(page).stem), set())
+            with contextlib.chdir(made[page][0]):
+                _INPUTS.get(page, lambda text: None)((ROOT / page).read_text())
         return made[page]
 
     return page_dir
@@ -280,9 +283,6 @@ def page_dirs(tmp_path_factory):
 def test_shell_line_runs(line, page_dirs, monkeypatch):
     directory, done = page_dirs(line.page)
     monkeypatch.chdir(directory)
-    if "inputs" not in done and line.page in _INPUTS:
-        _INPUTS[line.page]((ROOT / line.page).read_text())
-    done.add("inputs")
     earlier = [e for e in _RUN if e.page == line.page and e.lineno < line.lineno]
     for before in earlier:  # what this line reads (already run, unless selected alone)
         if before.lineno not in done and _xfail(before) is None:
