@@ -43,8 +43,6 @@ _BLOCK = re.compile(r"^(?:<!-- illustrative: (?P<why>.*?) -->\n)?```sh\n(?P<body
 _XFAIL = {  # (page, part of the line): (why, run)
     ("docs/fit.md", "shares.covariance"): (
         "the C_m fit exits 2 (shares.covariance not finite), after 15 s of fitting", False),
-    ("docs/recording.md", "--rrd runs/b/"): (
-        "--rrd does not create its directory runs/b", True),
 }
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
