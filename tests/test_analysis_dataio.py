@@ -91,10 +91,13 @@ def _raises(path, match):
 def test_bad_csv_files_error(tmp_path):
     t, force = _batch(ntrial=3, nstep=50)
     p = tmp_path / "x.csv"
-    _write_csv(p, t, force, header="trial,t,a_index,a_middle,b_index,b_middle")
-    _raises(p, r"x.csv: missing column 'time'; the header is \['trial', 't', 'a_index'")
+    _write_csv(p, t, force, header="trial,clock,a_index,a_middle,b_index,b_middle")
+    _raises(p, r"x.csv: missing column 'time' \(or another spelling: time_s, t, t_s, time "
+               r"\(s\), time \[s\]; any case\); the header is \['trial', 'clock', 'a_index'.*\]; "
+               r"name it with --time-column COL")
     _write_csv(p, t, force, header="run,time,a_index,a_middle,b_index,b_middle")
-    _raises(p, r"x.csv: missing column 'trial'")
+    _raises(p, r"x.csv: missing column 'trial' \(or another spelling: trial_index, "
+               r".*--trial-column COL")
     np.savetxt(p, np.column_stack([np.repeat([0, 1], 50), np.tile(t, 2)]), delimiter=",",
                header="trial,time", comments="")
     _raises(p, r"x.csv: no finger columns besides 'trial' and 'time'")

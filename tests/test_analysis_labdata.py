@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.io
+from conftest import LAB_FINGERS, write_lab_csv
 from numpy.testing import assert_array_equal
 
 from ipms_mj.analysis import AnalysisError, load_forces
@@ -158,3 +159,95 @@ def test_decimal_commas_are_named(tmp_path):
     path.write_text("trial;time;a;b\n0;0;1,5;2\n0;0,1;1,5;2\n")
     _raises(r"eu.csv: column 'a' must hold numbers, got '1,5' at line 2 \(a decimal "
             r"comma\? write numbers with a decimal point\)", path)
+
+
+# The issue-20 lab file: subject_pair;trial;time_s;4 fingers;display_N (their sum).
+def _lab(tmp_path, **kwargs):
+    t, force = _batch()
+    return write_lab_csv(tmp_path / "lab.csv", t, force, **kwargs), t, force
+
+
+def test_a_display_column_is_not_a_fifth_finger(tmp_path):
+    path, t, force = _lab(tmp_path)
+    _raises(r"lab.csv: 6 columns besides 'trial' and 'time_s': \['subject_pair', 'A_index_N', "
+            r"'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'\], but the config has 4 "
+            r"agents \(agents.names\); name the 4 finger columns, in the agents' order, with "
+            r"--fingers COL,COL,COL,COL", path, nagent=4)
+    data = load_forces(path, fingers=LAB_FINGERS, nagent=4)
+    assert_array_equal(data.force, force)
+    assert_array_equal(data.t, t)
+    assert (data.time_column, data.trial_column) == ("time_s", "trial")
+    assert data.trial_ids == (1, 2, 3)
+    _raises(r"lab.csv: column 'display_N' is \(nearly\) a linear combination of the columns "
+            r"before it, display_N ~ 1 A_index_N \+ 1 A_middle_N \+ 1 B_index_N \+ 1 B_middle_N: "
+            r"its own part is .* % of its across-trial SD, a finger needs 5 %", path,
+            fingers=(*LAB_FINGERS, "display_N"))
+
+
+def _columns(tmp_path, name, values):
+    """A CSV of the `_batch` fingers and one more column, `values` (ntrial, nstep)."""
+    t, force = _batch(ntrial=10, nstep=200)
+    rows = [r + [repr(float(v))] for r, v in zip(_rows(t, force, map(str, range(10))),
+                                                 values.ravel(), strict=True)]
+    return _write(tmp_path / "c.csv", ["trial", "time", *FINGERS, name], rows), force
+
+
+@pytest.mark.parametrize(("own", "refused"), [(0.02, True), (0.10, False)])
+def test_a_column_with_little_own_part_is_refused(tmp_path, own, refused):
+    # mix = ring - 2 middle + c z with z independent: own part c / sqrt(5 * 0.04 + c^2)
+    # of its SD (fingers' SD 0.2 N). 2000 samples estimate it to ~2 % (1 / sqrt(2 n)),
+    # so 0.02 and 0.10 lie far on either side of MIN_OWN_SD = 0.05.
+    t, force = _batch(ntrial=10, nstep=200)
+    c = own * np.sqrt(5 * 0.04 / (1 - own**2))
+    z = np.random.default_rng(7).normal(0.0, 1.0, force.shape[:2])
+    path, _ = _columns(tmp_path, "mix", force[:, :, 2] - 2 * force[:, :, 1] + c * z)
+    if refused:
+        _raises(r"c.csv: column 'mix' is \(nearly\) a linear combination of the columns before "
+                r"it, mix ~ -2 middle \+ 1 ring: its own part is [12]\.\d\d %", path)
+    else:
+        assert load_forces(path).agent_names == (*FINGERS, "mix")
+
+
+def test_a_constant_or_repeated_column_is_refused(tmp_path):
+    t, force = _batch(ntrial=10, nstep=200)
+    path, _ = _columns(tmp_path, "pair", np.ones(force.shape[:2]))
+    _raises(r"c.csv: column 'pair' does not vary across trials: not a finger", path)
+    path, _ = _columns(tmp_path, "copy", force[:, :, 0])
+    _raises(r"c.csv: column 'copy' is \(nearly\) a linear combination .*copy ~ 1 index: its "
+            r"own part is 0.00 %", path)
+
+
+def test_time_and_trial_columns_by_spelling_or_by_name(tmp_path):
+    t, force = _batch()
+    for time, trial in (("t", "Trial"), ("Time", "trial_no"), ("TIME_S", "trial_index")):
+        path, _, _ = _lab(tmp_path, time=time, trial=trial)
+        data = load_forces(path, fingers=LAB_FINGERS)
+        assert (data.time_column, data.trial_column) == (time, trial)
+        assert_array_equal(data.t, t)
+    path, _, _ = _lab(tmp_path, time="clock", trial="rep")
+    _raises(r"missing column 'trial' \(or another spelling: trial_index, trial_id, trial_no, "
+            r"trial_nr, trial_number; any case\); the header is \['subject_pair', 'rep', 'clock'",
+            path, fingers=LAB_FINGERS)
+    data = load_forces(path, fingers=LAB_FINGERS, time_column="clock", trial_column="rep")
+    assert_array_equal(data.force, force)
+    _raises(r"--time-column Clock: no such column; the header is", path, fingers=LAB_FINGERS,
+            time_column="Clock", trial_column="rep")
+    both = _write(tmp_path / "two.csv", ["trial", "t", "time", *FINGERS],
+                  [[r[0], r[1], *r[1:]] for r in _rows(t, force, "012")])
+    _raises(r"two.csv: columns \['t', 'time'\] could each be the time column; choose one "
+            r"with --time-column COL", both)
+    assert load_forces(both, time_column="t", fingers=FINGERS).time_column == "t"
+    np.savez(tmp_path / "f.npz", t=t, force=force)
+    _raises(r"f.npz: --time-column t: names a CSV column; this file is not a CSV",
+            tmp_path / "f.npz", time_column="t")
+
+
+def test_mat_file_finger_count_and_independence(tmp_path):
+    t, force = _batch()
+    five = np.concatenate([force, force.sum(axis=2, keepdims=True)], axis=2)
+    names = np.array([*FINGERS, "display"], dtype=object)
+    path = _mat(tmp_path / "lab.mat", t=t, force=five, agent_names=names)
+    _raises(r"lab.mat: 5 fingers in 'force': \['index', 'middle', 'ring', 'little', "
+            r"'display'\], but the config has 4 agents", path, nagent=4)
+    _raises(r"lab.mat \[force\]: column 'display' is \(nearly\) a linear combination", path)
+    assert_array_equal(load_forces(path, fingers=FINGERS, nagent=4).force, force)

@@ -55,7 +55,8 @@ def analyze(capsys, *argv) -> tuple[int, str, str]:
 def read_analyze_json(path) -> dict:
     """analyze's --json without its "input" extra (the file read), checked for its keys."""
     summary = json.loads(path.read_text())
-    assert set(summary.pop(INPUT_KEY)) == {"path", "signal", "step_time_s", "trial_labels"}
+    assert set(summary.pop(INPUT_KEY)) == {"path", "signal", "step_time_s", "trial_labels",
+                                           "time_column", "trial_column"}
     return summary
 
 
@@ -175,7 +176,8 @@ BAD_INPUTS = {
     "missing file": (lambda d, t: [t / "nope.npz"], "{t}/nope.npz: no such file"),
     "missing column": (lambda d, t: [_file(t, "a.csv", "trial,a,b\n0,1,2\n")],
                        "{t}/a.csv: missing column 'time'"),
-    "NaN sample": (lambda d, t: [_file(t, "n.csv", "trial,time,a,b\n0,0,1,2\n0,0.1,nan,2\n")],
+    "NaN sample": (lambda d, t: [_file(t, "n.csv", "trial,time,a,b\n0,0,1,2\n0,0.1,nan,2\n"),
+                                 "--fingers", "a,b"],
                    "{t}/n.csv: column 'a' must be finite, got nan at line 3"),
     "window outside": (lambda d, t: [d / "trials.npz"],
                        "--window-steady must lie within the data, [0, 3] s"),

@@ -12,6 +12,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 import scipy.io
+from conftest import LAB_FINGERS, write_lab_csv
 
 from ipms_mj import cli
 from ipms_mj import trials as trials_mod
@@ -118,6 +119,42 @@ def test_text_labels_semicolons_and_extra_columns(capsys, tmp_path, batch_dir, b
     from_npz, _ = analyze_json(capsys, tmp_path, batch_dir / "trials.npz")
     assert from_csv == from_npz  # the batch's trial_index is 0..5, the labels' order
     assert read["trial_labels"] == [f"S1T{k}" for k in range(6)]
+
+
+def test_a_lab_csv_with_a_display_column_is_refused_until_fingers_name_them(
+        capsys, tmp_path, batch):
+    path = write_lab_csv(tmp_path / "lab.csv", batch.t, batch.force)
+    code, out, err = run(capsys, "analyze", path, *WINDOWS)  # was: display_N a fifth finger
+    assert code == cli.EXIT_BAD_INPUT and out == "" and len(err.strip().splitlines()) == 1
+    assert (f"error: {path}: 6 columns besides 'trial' and 'time_s': ['subject_pair', "
+            "'A_index_N', 'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'], but the config "
+            "has 4 agents (agents.names); name the 4 finger columns, in the agents' order, with "
+            "--fingers COL,COL,COL,COL") in err
+    fingers = ",".join(LAB_FINGERS)
+    code, _, err = run(capsys, "analyze", path, *WINDOWS, "--fingers", f"{fingers},display_N")
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert f"{path}: column 'display_N' is (nearly) a linear combination" in err
+    code, _, err = run(capsys, "analyze", path, *WINDOWS, "--fingers", fingers)
+    assert code == 0 and "ipms-mj analyze: note: reading time from column 'time_s'\n" in err
+    summary, read = analyze_json(capsys, tmp_path, path, "--fingers", fingers)
+    ids = [k + 1 for k in range(batch.ntrial)]  # the file's labels
+    assert summary == library(batch.t, batch.force, LAB_FINGERS, ids)  # the planted answer
+    assert (read["time_column"], read["trial_column"]) == ("time_s", "trial")
+
+
+def test_time_and_trial_columns_named_by_flags(capsys, tmp_path, batch):
+    path = write_lab_csv(tmp_path / "lab.csv", batch.t, batch.force, time="clock", trial="rep")
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    code, _, err = run(capsys, "analyze", path, *WINDOWS, *fingers)
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert f"{path}: missing column 'trial' (or another spelling" in err
+    assert "name it with --trial-column COL" in err
+    flags = ["--time-column", "clock", "--trial-column", "rep"]
+    code, _, err = run(capsys, "analyze", path, *WINDOWS, *fingers, *flags)
+    assert code == 0 and "reading" not in err  # named, so nothing to say
+    summary, read = analyze_json(capsys, tmp_path, path, *fingers, *flags)
+    assert summary == library(batch.t, batch.force, LAB_FINGERS, [k + 1 for k in range(6)])
+    assert (read["time_column"], read["trial_column"]) == ("clock", "rep")
 
 
 # Each case: (analyze's arguments given the batch directory and tmp_path; the message).

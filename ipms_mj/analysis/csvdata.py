@@ -1,13 +1,15 @@
 """Reading a long-form CSV of finger forces (the CSV part of `ipms_mj.analysis.load_forces`).
 
 The format (docs/analysis.md section 1): a header, then one row per sample of
-one trial, with a ``trial`` column (integer or text labels), a ``time``
-column (s) and force columns (N). The separator is the one of comma,
-semicolon and tab that occurs most often in the header line. Force columns
-are either every other column, or, when every other column is named
+one trial, with a trial column (integer or text labels), a time column (s)
+and force columns (N). The trial and time columns are the ones named (``--trial-column``,
+``--time-column``), else the one header cell that is a common spelling
+(`TRIAL_SPELLINGS`, `TIME_SPELLINGS`, any case). The separator is the one of
+comma, semicolon and tab that occurs most often in the header line. Force
+columns are either every other column, or, when every other column is named
 ``SIGNAL.FINGER`` (what ``ipms-mj export --signals a,b`` writes), those of one
 signal. ``fingers`` chooses and orders them (other columns are never parsed,
-so they may hold anything).
+so they may hold anything); without it their number must be ``nagent``.
 """
 
 from __future__ import annotations
@@ -22,13 +24,20 @@ from ipms_mj.analysis.errors import AnalysisError, check_time
 
 TRIAL_COLUMN = "trial"
 TIME_COLUMN = "time"
+TIME_SPELLINGS = (TIME_COLUMN, "time_s", "t", "t_s", "time (s)", "time [s]")
+"""Header cells taken for the time column (s) when no ``--time-column`` names it; any case."""
+TRIAL_SPELLINGS = (TRIAL_COLUMN, "trial_index", "trial_id", "trial_no", "trial_nr",
+                   "trial_number")
+"""Header cells taken for the trial column when no ``--trial-column`` names it; any case."""
 SEPARATORS = (",", ";", "\t")
 """Candidate separators, in order of preference when the header has equal counts."""
 ENCODING = "utf-8-sig"
 """Text encoding of a CSV (a byte-order mark, as spreadsheets write, is skipped)."""
 
 
-def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
+def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None,
+             nagent: int | None = None, time_column: str | None = None,
+             trial_column: str | None = None) -> dict:
     """The columns of a long-form CSV, grouped by trial.
 
     Args:
@@ -36,12 +45,16 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
       signal: which ``SIGNAL.FINGER`` columns to read; for a CSV without such
         names it must be "force".
       fingers: the finger columns to read, in this order; None for all.
+      nagent: without `fingers`, the number of finger columns required (the
+        config's agents); None: any.
+      time_column: the column of the times, s; None: the one `TIME_SPELLINGS` cell.
+      trial_column: the column of the trial labels; None: the one `TRIAL_SPELLINGS` cell.
 
     Returns:
       Keyword arguments of `ForceData`: ``t`` (nstep,) s, ``force`` (ntrial,
       nstep, nagent) N, ``agent_names``, ``trial_ids``, ``trial_labels`` (None
       when the labels are integers, else the text labels with ids 0, 1, ... in
-      order of first appearance) and ``source``.
+      order of first appearance), ``time_column``, ``trial_column`` and ``source``.
 
     Raises:
       AnalysisError: naming the file and the column, line or flag.
@@ -53,18 +66,21 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
         raise AnalysisError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
     sep = max(SEPARATORS, key=first.count)
     header = [c.strip() for c in next(csv.reader([first], delimiter=sep), [])]
-    for column in (TRIAL_COLUMN, TIME_COLUMN):
-        if column not in header:
-            raise AnalysisError(f"{path}: missing column {column!r}; the header is {header}")
     if len(set(header)) != len(header):
         raise AnalysisError(f"{path}: repeated column names in the header {header}")
-    columns, names = _force_columns(path, header, signal, fingers)
-    numeric = [header.index(TIME_COLUMN), *columns]
+    trial_col = _find_column(path, header, trial_column, TRIAL_SPELLINGS, "--trial-column")
+    time_col = _find_column(path, header, time_column, TIME_SPELLINGS, "--time-column")
+    if trial_col == time_col:
+        raise AnalysisError(f"{path}: the trial and time columns must differ, both are "
+                            f"{trial_col!r}")
+    columns, names = _force_columns(path, header, (trial_col, time_col), signal=signal,
+                                    fingers=fingers, nagent=nagent)
+    numeric = [header.index(time_col), *columns]
     try:
         data = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=2, dtype=np.float64,
                           usecols=numeric, quotechar='"', encoding=ENCODING)
         labels = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=1, dtype=str,
-                            usecols=header.index(TRIAL_COLUMN), quotechar='"',
+                            usecols=header.index(trial_col), quotechar='"',
                             encoding=ENCODING)
     except ValueError as err:
         where = _first_bad_cell(path, sep, header, numeric, fingers is not None)
@@ -76,7 +92,7 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
         row, col = np.argwhere(bad)[0]
         raise AnalysisError(f"{path}: column {header[numeric[col]]!r} must be finite, got "
                             f"{data[row, col]} at line {row + 2}")
-    ids, labels_out, trial = _trial_numbers(path, np.char.strip(labels))
+    ids, labels_out, trial = _trial_numbers(path, trial_col, np.char.strip(labels))
     order = np.argsort(trial, kind="stable")  # group the trials, keep each one's row order
     counts = np.bincount(trial)
     if (counts != counts[0]).any():
@@ -88,7 +104,7 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
     times = rows[:, :, 0]
     for k in range(len(ids)):
         check_time(times[k], counts[0],
-                   name=f"{path}: column 'time' of trial {_name(ids, labels_out, k)}")
+                   name=f"{path}: column {time_col!r} of trial {_name(ids, labels_out, k)}")
     dt = (times[0, -1] - times[0, 0]) / (counts[0] - 1)
     off = np.abs(times - times[0])
     if (off > 0.01 * dt).any():
@@ -99,16 +115,41 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None) -> dict:
             f"{j}, trial {_name(ids, labels_out, 0)} has {times[0, j]:.9g} s")
     return {"t": times[0].copy(), "force": np.ascontiguousarray(rows[:, :, 1:]),
             "agent_names": tuple(names), "trial_ids": ids, "trial_labels": labels_out,
+            "time_column": time_col, "trial_column": trial_col,
             "source": str(path) if signal == "force" else f"{path} [{signal}]"}
 
 
-def _force_columns(path: Path, header: list[str], signal: str,
-                   fingers: Sequence[str] | None) -> tuple[list[int], list[str]]:
-    """Header positions of the force columns and the fingers' names."""
-    others = [c for c in header if c not in (TRIAL_COLUMN, TIME_COLUMN)]
+def _find_column(path: Path, header: list[str], given: str | None,
+                 spellings: Sequence[str], flag: str) -> str:
+    """The column `given` (by `flag`), else the one header cell among `spellings`, any case."""
+    if given is not None:
+        if given not in header:
+            raise AnalysisError(f"{path}: {flag} {given}: no such column; the header is "
+                                f"{header}")
+        return given
+    found = [c for c in header if c.lower() in spellings]
+    if len(found) == 1:
+        return found[0]
+    if found:
+        raise AnalysisError(f"{path}: columns {found} could each be the {spellings[0]} column; "
+                            f"choose one with {flag} COL")
+    raise AnalysisError(f"{path}: missing column {spellings[0]!r} (or another spelling: "
+                        f"{', '.join(spellings[1:])}; any case); the header is {header}; "
+                        f"name it with {flag} COL")
+
+
+def _force_columns(path: Path, header: list[str], layout: tuple[str, str], *, signal: str,
+                   fingers: Sequence[str] | None,
+                   nagent: int | None) -> tuple[list[int], list[str]]:
+    """Header positions of the force columns and the fingers' names.
+
+    `layout` is (trial column, time column); without `fingers`, the force
+    columns must number `nagent` (unless None).
+    """
+    others = [c for c in header if c not in layout]
+    besides = f"besides {layout[0]!r} and {layout[1]!r}"
     if not others:
-        raise AnalysisError(f"{path}: no finger columns besides 'trial' and 'time'; "
-                            f"the header is {header}")
+        raise AnalysisError(f"{path}: no finger columns {besides}; the header is {header}")
     grouped = all("." in c for c in others)
     if grouped:
         signals = sorted({c.split(".", 1)[0] for c in others})
@@ -123,9 +164,29 @@ def _force_columns(path: Path, header: list[str], signal: str,
                             f"the header is {header}")
     else:
         available = {c: header.index(c) for c in others}
+    if fingers is None:
+        check_count(path, list(available), nagent,
+                    what=f"columns {besides}" if not grouped else f"{signal}.FINGER columns")
     names = list(available) if fingers is None else list(fingers)
     check_fingers(path, names, list(available))
     return [available[n] for n in names], names
+
+
+def check_count(path: Path | str, found: Sequence[str], nagent: int | None, *,
+                what: str) -> None:
+    """Raise unless the `found` fingers (named without ``--fingers``) number `nagent`.
+
+    Args:
+      path: the file, for the message.
+      found: the names of the fingers the file offers.
+      nagent: the config's number of agents (``agents.names``); None: any number.
+      what: how the message calls `found` ("columns besides 'trial' and 'time'").
+    """
+    if nagent is not None and len(found) != nagent:
+        raise AnalysisError(f"{path}: {len(found)} {what}: {list(found)}, but the config has "
+                            f"{nagent} agents (agents.names); name the {nagent} finger "
+                            f"columns, in the agents' order, with --fingers "
+                            + ",".join(["COL"] * nagent))
 
 
 def check_fingers(path: Path | str, chosen: Sequence[str], available: Sequence[str]) -> None:
@@ -137,7 +198,7 @@ def check_fingers(path: Path | str, chosen: Sequence[str], available: Sequence[s
                             + (f"; unknown: {unknown}" if unknown else ""))
 
 
-def _trial_numbers(path: Path, labels: np.ndarray) -> tuple:
+def _trial_numbers(path: Path, column: str, labels: np.ndarray) -> tuple:
     """Trial ids, text labels (or None) and each row's trial number 0..ntrial-1.
 
     Labels that are all numbers must be integers (sorted as numbers, the ids
@@ -154,7 +215,7 @@ def _trial_numbers(path: Path, labels: np.ndarray) -> tuple:
         return tuple(range(len(names))), text, rank[inverse]
     if not np.array_equal(numbers, np.round(numbers)):
         row = int(np.flatnonzero(numbers != np.round(numbers))[0])
-        raise AnalysisError(f"{path}: column 'trial' must hold integers, got {numbers[row]} "
+        raise AnalysisError(f"{path}: column {column!r} must hold integers, got {numbers[row]} "
                             f"at line {row + 2} (or text labels such as 'S1T0')")
     ids, inverse = np.unique(numbers, return_inverse=True)
     return tuple(int(i) for i in ids), None, inverse
@@ -178,7 +239,7 @@ def _first_bad_cell(path: Path, sep: str, header: list[str], numeric: list[int],
                 try:
                     float(row[col])
                 except ValueError:
-                    hint = _hint(row[col], header[col] == TIME_COLUMN or fingers_given)
+                    hint = _hint(row[col], col == numeric[0] or fingers_given)
                     return (f"column {header[col]!r} must hold numbers, got {row[col]!r} at "
                             f"line {line}{hint}")
     return None

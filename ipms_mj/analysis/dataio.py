@@ -16,7 +16,10 @@ Accepted files (docs/analysis.md section 1):
 - CSV in long form (`ipms_mj.analysis.csvdata`): columns ``trial`` (integer or
   text labels), ``time`` (s) and one per finger (N); comma, semicolon or tab.
 
-``fingers`` chooses and orders the fingers of any of them. The sampling rate
+``fingers`` chooses and orders the fingers of any of them. The lab formats,
+CSV and .mat, are checked further: without ``fingers`` their finger count
+must be ``nagent`` (the config's agents), and no finger may be (nearly) a
+linear combination of the others (`ipms_mj.analysis.collinear`). The sampling rate
 comes from the time base. Every trial must share one uniform time base (to
 1 % of a sampling interval): anything else is an error, never a silent
 resample.
@@ -33,11 +36,14 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from ipms_mj.analysis.csvdata import check_fingers, read_csv
+from ipms_mj.analysis.collinear import check_independent
+from ipms_mj.analysis.csvdata import check_count, check_fingers, read_csv
 from ipms_mj.analysis.errors import AnalysisError, check_force, check_time
 
 SUFFIXES = (".npz", ".mat", ".csv")
 """File types `load_forces` reads."""
+LAB_SUFFIXES = (".mat", ".csv")
+"""The lab formats, whose finger count and independence `load_forces` checks."""
 OPTIONAL_ARRAYS = ("agent_names", "target_force_n", "trial_index", "failed")
 """Arrays of an NPZ or variables of a .mat file read beside ``t`` and the signal."""
 
@@ -57,6 +63,8 @@ class ForceData:
       excluded: why trials of the file were left out (a failed simulation).
       trial_labels: the text label of each trial of a CSV with text labels
         ("S1T0"), else None (the ids are the labels).
+      time_column: the CSV column the times came from (None: not a CSV).
+      trial_column: the CSV column the trial labels came from (None: not a CSV).
     """
 
     t: np.ndarray
@@ -67,6 +75,8 @@ class ForceData:
     source: str
     excluded: tuple[str, ...] = ()
     trial_labels: tuple[str, ...] | None = None
+    time_column: str | None = None
+    trial_column: str | None = None
 
     def __post_init__(self):
         check_force(self.force, name=f"{self.source}: force")
@@ -90,7 +100,9 @@ class ForceData:
 
 
 def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
-                fingers: Sequence[str] | None = None) -> ForceData:
+                fingers: Sequence[str] | None = None, nagent: int | None = None,
+                time_column: str | None = None,
+                trial_column: str | None = None) -> ForceData:
     """Load finger forces from an NPZ (``trials.npz`` or plain), a ``.mat`` or a CSV file.
 
     Args:
@@ -99,6 +111,11 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
         read, N; for a CSV, its ``SIGNAL.FINGER`` columns (a CSV of plain
         finger columns holds "force").
       fingers: the fingers to analyse, by name, in this order; None for all.
+      nagent: without `fingers`, the finger count a CSV or .mat file must have
+        (the config's agents); None: any.
+      time_column: a CSV's column of the times, s; None: the one header cell
+        among the common spellings (`ipms_mj.analysis.csvdata`). Only for a CSV.
+      trial_column: a CSV's column of the trial labels; None: likewise.
 
     Returns:
       The forces and their time base.
@@ -106,8 +123,9 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     Raises:
       AnalysisError: naming the file (and array, variable, column, row or
         flag) for a missing file, an unknown extension, missing arrays or
-        columns, unparseable or NaN values, or a non-uniform or mismatched
-        time base.
+        columns, unparseable or NaN values, a non-uniform or mismatched time
+        base, another finger count than `nagent`, or (CSV, .mat) a finger
+        column that is (nearly) a combination of the others.
     """
     path = Path(path)
     if path.is_dir():
@@ -116,16 +134,35 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     if not path.is_file():
         raise AnalysisError(f"{path}: no such file")
     suffix = path.suffix.lower()
+    if suffix != ".csv":
+        check_no_columns(path, time_column=time_column, trial_column=trial_column)
     if suffix == ".csv":
-        return ForceData(target_force_n=None, **read_csv(path, signal=signal, fingers=fingers))
-    if suffix == ".npz":
-        data = _from_arrays(path, signal, _read_npz(path, signal))
+        data = ForceData(target_force_n=None, **read_csv(
+            path, signal=signal, fingers=fingers, nagent=nagent, time_column=time_column,
+            trial_column=trial_column))
+    elif suffix == ".npz":
+        data = select_fingers(_from_arrays(path, signal, _read_npz(path, signal)), fingers,
+                              path=path)
     elif suffix == ".mat":
         data = _from_arrays(path, signal, _read_mat(path, signal))
+        if fingers is None:
+            check_count(path, data.agent_names, nagent, what=f"fingers in {signal!r}")
+        data = select_fingers(data, fingers, path=path)
     else:
         raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected "
                             f"{', '.join(SUFFIXES)}")
-    return select_fingers(data, fingers, path=path)
+    if suffix in LAB_SUFFIXES:
+        check_independent(data.force, data.agent_names, source=data.source)
+    return data
+
+
+def check_no_columns(path: Path, *, time_column: str | None, trial_column: str | None) -> None:
+    """Raise if ``--time-column`` or ``--trial-column`` is given for a file that is not a CSV."""
+    for flag, value in (("--time-column", time_column), ("--trial-column", trial_column)):
+        if value is not None:
+            raise AnalysisError(f"{path}: {flag} {value}: names a CSV column; this file is "
+                                "not a CSV (its times are the array 't', its trials "
+                                "'trial_index')")
 
 
 def select_fingers(data: ForceData, fingers: Sequence[str] | None, *, path: Path) -> ForceData:

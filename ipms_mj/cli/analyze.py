@@ -12,18 +12,22 @@ from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import analysis, store
+from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.analysis import AnalysisConfig, AnalysisSettings, TeamOutput
 from ipms_mj.atomic import write_json
 from ipms_mj.cli.common import InputError, nonnegative_float, positive_float
+from ipms_mj.cli.labfile import add_column_args, load
 
 ANALYSIS_DEFAULTS = AnalysisConfig()
 """Defaults of ``analyze``: those of the config's ``analysis`` section."""
 STEP_WINDOW_S = AnalysisSettings().step_window
 """Samples of the step-response fit, s (the analysis default, clipped to the record)."""
 INPUT_KEY = "input"
-"""Key of ``--json``'s extras: the file, signal, step time (s) and text trial labels read."""
+"""Key of ``--json``'s extras: the file, signal, step time (s), text trial labels and CSV
+columns read."""
+NAGENT = len(config_mod.AgentsConfig().names)
+"""The fingers a lab file (CSV, .mat) must have without ``--fingers``: the config's agents."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -42,9 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="the (ntrial, nstep, N) array of an NPZ or .mat file (force, "
                           "measured, estimate, ...), or the NAME.FINGER columns of a CSV "
                           "(default: %(default)s)")
-    lab.add_argument("--fingers", type=_names, metavar="COL,COL,...",
-                     help="the fingers to analyse, in this order (CSV columns, or the "
-                          "file's agent_names); default: every column besides trial and time")
+    add_column_args(lab)
     lab.add_argument("--target", type=positive_float, metavar="N",
                      help="per-finger target y_t, N (default: the file's target_force_n, else "
                           f"{config_mod.TaskConfig().target_force_n:g} N)")
@@ -80,12 +82,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="also write the numbers as JSON to OUT (its directory must exist)")
 
 
-def _names(text: str) -> tuple[str, ...]:
-    """Argument type: comma-separated names, none empty."""
-    names = tuple(n.strip() for n in text.split(","))
-    if not all(names):
-        raise argparse.ArgumentTypeError(f"must be comma-separated names, got {text!r}")
-    return names
+def _note(line: str) -> None:
+    print(f"ipms-mj analyze: note: {line}", file=sys.stderr)
 
 
 def _finite_float(text: str) -> float:
@@ -198,8 +196,8 @@ def analyze(args: argparse.Namespace) -> int:
     """Run ``analyze``: load, check everything, summarise, write the JSON, print the report."""
     _check_json_out(args.json)
     jacobian = _load_jacobian(args.jacobian)
-    data = _shift_to_step(store.load_forces(args.path, signal=args.signal,
-                                            fingers=args.fingers), args.step_time)
+    data = _shift_to_step(load(args, nagent=NAGENT, signal=args.signal, say=_note),
+                          args.step_time)
     if len(data.agent_names) < 2:
         raise InputError(f"{data.source}: the analyses need at least 2 fingers (a task and "
                          f"its null space), got {list(data.agent_names)}")
@@ -231,7 +229,8 @@ def analyze(args: argparse.Namespace) -> int:
     summary[INPUT_KEY] = {"path": str(args.path), "signal": args.signal,
                           "step_time_s": args.step_time or 0.0,
                           "trial_labels": None if data.trial_labels is None
-                          else list(data.trial_labels)}
+                          else list(data.trial_labels),
+                          "time_column": data.time_column, "trial_column": data.trial_column}
     if args.json is not None:  # first: a closed stdout must not lose the numbers
         write_json(args.json, summary)
     print(analysis.format_report(summary))

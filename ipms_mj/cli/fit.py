@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ipms_mj import store
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, STEP_WINDOW_S, _check_json_out
 from ipms_mj.cli.common import (
@@ -20,6 +19,7 @@ from ipms_mj.cli.common import (
     positive_int,
     resolve_config,
 )
+from ipms_mj.cli.labfile import add_column_args, check_agents, load
 from ipms_mj.compare.published import published
 from ipms_mj.fit import params as params_mod
 
@@ -43,6 +43,10 @@ def _filter_args(parser: argparse.ArgumentParser) -> None:
                      help="fit the forces unfiltered")
 
 
+def _data_args(parser: argparse.ArgumentParser) -> None:
+    add_column_args(parser.add_argument_group("the data (lab recordings)"))
+
+
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``fit-trial`` (and ``fit``)."""
     one = sub.add_parser(
@@ -55,6 +59,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                      help="a batch directory or force file, as for 'analyze'")
     one.add_argument("--trial", type=int, required=True, metavar="K",
                      help="the trial's label in DATA (trial_index / the CSV's trial column)")
+    _data_args(one)
     one.add_argument("--window", type=nonnegative_float, nargs=2, metavar=("A", "B"),
                      help="fit (and RMSE) window, s (default: the whole trial)")
     _filter_args(one)
@@ -79,6 +84,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "identifiability flags. docs/fit.md.")
     study.add_argument("path", type=Path, metavar="DATA",
                        help="a batch directory or force file, as for 'analyze'")
+    _data_args(study)
     study.add_argument("--params", metavar="KEY,KEY,...",
                        help="config keys to fit, from " + ", ".join(params_mod.CHOICES)
                             + " (default: the first five)")
@@ -120,7 +126,8 @@ def run_fit_trial(args: argparse.Namespace) -> int:
         raise InputError(f"--repeats: must be an integer >= 2 (a standard error), got "
                          f"{args.repeats}")
     base = resolve_config(args)
-    data = store.load_forces(args.path)
+    data = load(args, nagent=base.nagent, say=lambda line: _say(f"note: {line}"))
+    check_agents(data, base.nagent)
     if args.trial not in data.trial_ids:
         shown = ", ".join(map(str, data.trial_ids[:10])) + (" ..." if len(data.trial_ids) > 10
                                                             else "")
@@ -185,7 +192,8 @@ def run_fit(args: argparse.Namespace) -> int:
     _check_json_out(args.json)
     _check_out(args.config_out, "--config")
     base = resolve_config(args)
-    data = store.load_forces(args.path)
+    data = load(args, nagent=base.nagent, say=lambda line: _say(f"note: {line}"))
+    check_agents(data, base.nagent)
     for note in data.excluded:
         _say(f"note: {note}")
     try:

@@ -12,7 +12,7 @@ import numpy as np
 from ipms_mj import analysis
 from ipms_mj import trials as trials_mod
 from ipms_mj.analysis.csvdata import check_fingers
-from ipms_mj.analysis.dataio import ForceData
+from ipms_mj.analysis.dataio import ForceData, check_no_columns
 from ipms_mj.store.zarrstore import TrialStore
 from ipms_mj.trials import Trials
 
@@ -80,6 +80,7 @@ class StoredForces:
       source: the store and signal, for messages.
       excluded: why trials were left out (a failed simulation).
       trial_labels: always None (a store's trials are numbered).
+      time_column, trial_column: always None (not a CSV).
       store: the store.
       signal: the stored signal analysed.
       columns: the finger columns of `agent_names` in the store.
@@ -95,6 +96,8 @@ class StoredForces:
     signal: str
     columns: tuple[int, ...]
     trial_labels: None = None
+    time_column: None = None
+    trial_column: None = None
 
     def chunks(self) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """(trial_ids (k,), force (k, nstep, nagent) N) per chunk, failed trials left out."""
@@ -108,18 +111,23 @@ class StoredForces:
 
 
 def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
-                fingers: Sequence[str] | None = None) -> ForceData | StoredForces:
+                fingers: Sequence[str] | None = None, nagent: int | None = None,
+                time_column: str | None = None,
+                trial_column: str | None = None) -> ForceData | StoredForces:
     """`analysis.load_forces`, and a ``trials.zarr`` (or its run directory) besides.
 
     A store is not read here: its `StoredForces.chunks` stream it, so that
-    ``analyze`` holds one chunk at a time.
+    ``analyze`` holds one chunk at a time. It holds its run's agents: `nagent`
+    does not apply, and `time_column` and `trial_column` are refused.
 
     Raises:
       AnalysisError: naming the file, as `analysis.load_forces` does.
     """
     found = _zarr_path(Path(path))
     if found is None:
-        return analysis.load_forces(path, signal=signal, fingers=fingers)
+        return analysis.load_forces(path, signal=signal, fingers=fingers, nagent=nagent,
+                                    time_column=time_column, trial_column=trial_column)
+    check_no_columns(found, time_column=time_column, trial_column=trial_column)
     try:
         store = TrialStore.open(found)
         store.check_readable(signal)
