@@ -18,12 +18,13 @@ MIN_OWN_SD = 0.05
 """The least own part a finger column must have: its across-trial SD not explained by
 the columns before it, as a fraction of its across-trial SD (a linear regression).
 
-Why 0.05: a real finger's own part is far above it; in 40 simulated trials of the
-paper preset at 500 Hz, whose synergy (V_ORT 1.7 % of V_TOT) makes the fingers as
-dependent as the model gets, the smallest is 0.46. A display column, the fingers'
-sum written with 3 or 2 decimals, has 0.0016 or 0.016 at the preset's spread
-(SD ~0.2 N): the rounding's 1/sqrt(12) of a digit. Below 0.05 a column is caught,
-so long as its rounding is under 5 % of the forces' spread."""
+Why 0.05: a real finger's own part is far above it; in 40 simulated trials at
+500 Hz of the presets paper, paper-zeta-wn and representative-trial (strong
+synergies: V_ORT 1.7-3.5 % of V_TOT), the smallest is 0.46. A display column,
+the fingers' sum, with it and the fingers written to 3 or 2 decimals, has 0.0016
+or 0.016 in the paper preset: the rounding against the total force's across-trial
+SD (0.4 N). So a display column is caught while its rounding is below about 5 % of
+the total's SD."""
 
 
 def check_independent(force: np.ndarray, names: Sequence[str], *, source: str) -> None:
