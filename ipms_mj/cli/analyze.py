@@ -39,8 +39,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ana.add_argument("path", type=Path, metavar="PATH",
                      help="trials.npz, trials.zarr (or a batch's directory), an NPZ or a .mat file "
                           "of t (nstep,) s and force (ntrial, nstep, N) N, or a long CSV "
-                          "(comma, semicolon or tab) with columns trial, time (s) and one per "
-                          "finger (N); docs/analysis.md")
+                          "(comma, semicolon or tab) with a trial column, a time column (s) and "
+                          "one column per finger (N); docs/analysis.md")
     lab = ana.add_argument_group("the data (lab recordings)")
     lab.add_argument("--signal", default="force", metavar="NAME",
                      help="the (ntrial, nstep, N) array of an NPZ or .mat file (force, "

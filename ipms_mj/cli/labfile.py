@@ -23,9 +23,10 @@ def names(text: str) -> tuple[str, ...]:
 def add_column_args(group: argparse._ArgumentGroup) -> None:
     """Add --fingers, --time-column and --trial-column to `group`."""
     group.add_argument("--fingers", type=names, metavar="COL,COL,...",
-                       help="the finger columns (CSV) or agent_names to read, in this order; "
-                            "default: every column besides the trial and time columns, which "
-                            "must then be as many as the config's agents (agents.names)")
+                       help="the finger columns (CSV) or agent_names to read, in this order "
+                            "(default: every finger, a CSV's every column besides the trial and "
+                            "time columns; a CSV or .mat file must then have as many as the "
+                            "config's agents, agents.names)")
     group.add_argument("--time-column", metavar="COL",
                        help="a CSV's column of the times, s (default: the one column named "
                             f"{', '.join(TIME_SPELLINGS)}, in any case)")
