@@ -61,14 +61,22 @@ def test_fingers_of_another_count_than_the_config_one_line_exit_2(capsys, files)
             "the config has 4 agents (agents.names): choose 4 with --fingers") in err
 
 
-@pytest.mark.parametrize("command", [FIT, FIT_TRIAL], ids=["fit", "fit-trial"])
-def test_with_fingers_the_csv_fits_as_its_npz(capsys, tmp_path, files, command):
+def test_with_fingers_fit_reads_the_csv_as_its_npz(capsys, tmp_path, files):
     results = {}
     for name, extra in (("npz", []), ("lab", ["--fingers", ",".join(LAB_FINGERS)])):
         out = tmp_path / f"{name}.json"
-        code, _, err = run(capsys, command[0], files[name], *extra, *command[1:], "--json", out)
+        code, _, err = run(capsys, "fit", files[name], *extra, *FIT[1:], "--json", out)
         assert code == 0, err
         results[name] = json.loads(out.read_text())
         assert ("note: reading time from column 'time_s'" in err) == (name == "lab")
     # The same numbers in float64 (repr round-trips), the same computation: equal.
     assert results["lab"]["params"] == results["npz"]["params"]
+
+
+def test_with_fingers_fit_trial_fits_the_csv(capsys, tmp_path, files):
+    # fit-trial reads the file as fit does (cli/labfile.py): one run shows the flags work.
+    code, _, err = run(capsys, "fit-trial", files["lab"], "--fingers", ",".join(LAB_FINGERS),
+                       *FIT_TRIAL[1:], "--json", tmp_path / "t.json")
+    assert code == 0 and "note: reading time from column 'time_s'" in err, err
+    result = json.loads((tmp_path / "t.json").read_text())
+    assert result["trial"] == 2 and len(result["table1"]["fingers"]) == 4
