@@ -56,6 +56,11 @@ STEP_TOLERANCE = 1e-6
 """How far, in control steps, trial.duration_s may be from a whole number of steps
 (decimal durations such as 0.1 s at 30 Hz are not exact in binary)."""
 
+MAX_NSTEP = 10_000_000
+"""Most samples a trial may have (trial.nstep; 1e7 is 2.8 h at 1 kHz), so that one trial fits
+in memory: its law's gain table takes 16 B a step and its eight float64 signals 64 N B a
+step, 2.6 GB for 4 agents at this limit."""
+
 
 @dataclasses.dataclass(frozen=True)
 class TrialConfig:
@@ -64,7 +69,9 @@ class TrialConfig:
     Attributes:
       duration_s: trial length, s (model.md: 23 s). Samples are at
         t = 0, dt, ..., duration_s; it must be a whole number of control
-        steps dt = 1 / control_rate_hz (within 1e-6 of a step), never rounded.
+        steps dt = 1 / control_rate_hz (within 1e-6 of a step), never rounded,
+        of at most 9,999,999 steps (`MAX_NSTEP`: trial.nstep <= 1e7, 2.8 h at
+        1 kHz, so that one trial fits in memory).
       control_rate_hz: the sensor, estimator and controller rate, Hz. The
         measurement variance R is a per-sample variance at this rate
         (model.md section 2); default 1 kHz, a common force-sensor rate.
@@ -77,14 +84,19 @@ class TrialConfig:
     def __post_init__(self):
         s, rate = self.SECTION, checks.positive("control_rate_hz", self.control_rate_hz,
                                                 section=self.SECTION)
+        at_rate = f"(trial.control_rate_hz = {rate:g})"
         if not (math.isfinite(self.duration_s) and self.duration_s >= 1.0 / rate):
-            checks.fail("duration_s", f">= one control step ({1.0 / rate:g} s)",
+            checks.fail("duration_s", f">= one control step ({1.0 / rate:g} s) {at_rate}",
                         self.duration_s, section=s)
         steps = self.duration_s * rate
+        if not (math.isfinite(steps) and round(steps) < MAX_NSTEP):
+            checks.fail("duration_s", f"at most {MAX_NSTEP - 1} control steps (trial.nstep <= "
+                        f"{MAX_NSTEP}), i.e. <= {(MAX_NSTEP - 1) / rate:.10g} s {at_rate}",
+                        self.duration_s, section=s)
         if abs(steps - round(steps)) > STEP_TOLERANCE:
             checks.fail("duration_s",
-                        f"a whole number of control steps of {1.0 / rate:g} s "
-                        f"(trial.control_rate_hz = {rate:g}), e.g. {math.floor(steps) / rate:g} "
+                        f"a whole number of control steps of {1.0 / rate:g} s {at_rate}, "
+                        f"e.g. {math.floor(steps) / rate:g} "
                         f"or {math.ceil(steps) / rate:g}", self.duration_s, section=s)
 
     @property
@@ -336,8 +348,18 @@ def toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-def _scalar(hint: Any, value: Any) -> Any:
-    """The scalar `value` as type `hint`; TypeError (or ValueError for enums) otherwise."""
+def _convert(hint: Any, value: Any) -> Any:
+    """`value` as type `hint` (a scalar, an enum or a tuple of them, nested).
+
+    Raises:
+      TypeError: for a value of another type or nesting.
+      ValueError: for a string that is no member of an enum `hint`.
+    """
+    if typing.get_origin(hint) is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise TypeError
+        inner = typing.get_args(hint)[0]
+        return tuple(_convert(inner, v) for v in value)
     if isinstance(hint, type) and issubclass(hint, enum.Enum):
         return hint(value)
     allowed = {bool: (bool,), int: (int,), float: (int, float), str: (str,)}[hint]
@@ -349,12 +371,7 @@ def _scalar(hint: Any, value: Any) -> Any:
 def _coerce(section: str, name: str, hint: Any, value: Any) -> Any:
     """Convert a TOML/--set value to the field's type, or fail naming the key."""
     try:
-        if typing.get_origin(hint) is tuple:
-            if not isinstance(value, (list, tuple)):
-                raise TypeError
-            inner = typing.get_args(hint)[0]
-            return tuple(_coerce(section, name, inner, v) for v in value)
-        return _scalar(hint, value)
+        return _convert(hint, value)
     except TypeError:
         checks.fail(name, f"of type {_type_name(hint)}", value, section=section)
     except ValueError:
