@@ -85,21 +85,25 @@ def finite(key: str, value: Any, *, section: str | None = None,
     return number
 
 
+def _at_most(most: float) -> str:
+    return "" if most == math.inf else f" and <= {most:g}"
+
+
 def positive(key: str, value: Any, *, section: str | None = None,
-             error: type[CheckError] = ConfigError) -> float:
-    """`value` as a float if it is a finite number > 0."""
+             error: type[CheckError] = ConfigError, most: float = math.inf) -> float:
+    """`value` as a float if it is a finite number > 0 (and <= `most`)."""
     number = _real(value)
-    if number is None or not (math.isfinite(number) and number > 0):
-        fail(key, "a finite number > 0", value, section=section, error=error)
+    if number is None or not (math.isfinite(number) and 0 < number <= most):
+        fail(key, f"a finite number > 0{_at_most(most)}", value, section=section, error=error)
     return number
 
 
 def nonnegative(key: str, value: Any, *, section: str | None = None,
-                error: type[CheckError] = ConfigError) -> float:
-    """`value` as a float if it is a finite number >= 0."""
+                error: type[CheckError] = ConfigError, most: float = math.inf) -> float:
+    """`value` as a float if it is a finite number >= 0 (and <= `most`)."""
     number = _real(value)
-    if number is None or not (math.isfinite(number) and number >= 0):
-        fail(key, "a finite number >= 0", value, section=section, error=error)
+    if number is None or not (math.isfinite(number) and 0 <= number <= most):
+        fail(key, f"a finite number >= 0{_at_most(most)}", value, section=section, error=error)
     return number
 
 

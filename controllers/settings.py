@@ -11,14 +11,20 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import math
+import functools
+import warnings
 from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
-from controllers import checks, graphs, task_space
+from controllers import checks, graphs, task_level, task_space
 from controllers.estimation import process_noise_cov
+
+FORCE_LIMIT_N = 1e100
+"""Largest force scale a config may set, N (task.target_force_n; noise.process_var up to its
+square): the analyses sum squared forces over up to 1e7 steps x 1e7 trials, 1e214 N^2 at
+this limit, well inside float64 (1.8e308)."""
 
 
 class Discretization(enum.Enum):
@@ -55,8 +61,8 @@ class TaskConfig:
     """Target and desired team response (model.md section 4), task-level law design.
 
     Attributes:
-      target_force_n: per-finger target y_t, N; the team's average should reach
-        it (20 N combined for 4 fingers).
+      target_force_n: per-finger target y_t > 0, N, at most `FORCE_LIMIT_N`
+        (1e100); the team's average should reach it (20 N combined for 4 fingers).
       desired_form: `DesiredForm`: the printed matrices (paper preset) or
         (zeta, wn).
       a_d: desired A_d in companion form [[0, 1], [-a0, -a1]], 1/s^2 and 1/s.
@@ -67,7 +73,9 @@ class TaskConfig:
       zeta: damping ratio, used when desired_form = "zeta_wn" (fit: 0.72).
       omega_n_rad_s: natural frequency, rad/s, for "zeta_wn" (fit: 9.32).
       q_task: Q_task = Q_task^T > 0 of the task-level Riccati equation; the
-        source gives none, I_2 is the default.
+        source gives none, I_2 is the default. The equation must have a finite
+        stabilising solution with the desired response (and the faster one of
+        moment_bandwidth_ratio), or the config is refused.
       jacobian: the task variables r = J y the task-level law acts on
         (`controllers.task_space`): "total" (the paper's: the team's force,
         J = 1_N^T), "force_moment" (total force and the moment about the
@@ -148,8 +156,7 @@ class TaskConfig:
         if self.jacobian not in task_space.NAMED and not Path(self.jacobian).is_file():
             checks.fail("jacobian", f"{' or '.join(map(repr, task_space.NAMED))} or an existing "
                         "file holding a (k, N) matrix", self.jacobian, section=s)
-        if not math.isfinite(self.target_force_n):
-            checks.fail("target_force_n", "finite", self.target_force_n, section=s)
+        checks.positive("target_force_n", self.target_force_n, section=s, most=FORCE_LIMIT_N)
         a_d = checks.matrix("a_d", self.a_d, (2, 2), section=s)
         if a_d[0, 0] != 0.0 or a_d[0, 1] != 1.0:
             checks.fail("a_d", "companion form [[0, 1], [-a0, -a1]] (first row [0, 1])",
@@ -163,6 +170,32 @@ class TaskConfig:
         checks.positive("omega_n_rad_s", self.omega_n_rad_s, section=s)
         checks.matrix("q_task", self.q_task, (2, 2), section=s)
         checks.spd("q_task", self.q_task, section=s)
+        self._check_riccati()
+
+    def _check_riccati(self) -> None:
+        """Fail unless every task variable's Riccati equation has a finite stabilising solution.
+
+        For the total's desired response, then for the other task variables' faster one
+        (moment_bandwidth_ratio).
+        """
+        keys = ("task.a_d, task.b_d" if self.desired_form is DesiredForm.MATRICES
+                else "task.zeta, task.omega_n_rad_s")
+        a_d, b_d = self.desired_matrices()
+        cases = [(1.0, "desired_form", self.desired_form.value, keys)]
+        if self.moment_bandwidth_ratio != 1.0:
+            cases.append((self.moment_bandwidth_ratio, "moment_bandwidth_ratio",
+                          self.moment_bandwidth_ratio, f"{keys} and task.moment_bandwidth_ratio"))
+        for ratio, key, got, what in cases:
+            with np.errstate(over="ignore", invalid="ignore"):
+                alpha_d, gamma_d = task_level.normal_form(
+                    *task_space.scaled_response(a_d, b_d, ratio))
+            if not np.all(np.isfinite([*alpha_d, gamma_d])):
+                checks.fail(key, f"such that the desired response (set by {what}) has a "
+                            "finite normal form", got, section=self.SECTION)
+            if not _riccati_solvable(tuple(alpha_d), self.q_task):
+                checks.fail("q_task", "a Q_task whose task-level Riccati equation has a finite "
+                            f"stabilising solution with the desired response of {what}",
+                            self.q_task, section=self.SECTION)
 
     def desired_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A_d (2, 2), B_d (2,)) of the desired response, per `desired_form`."""
@@ -171,6 +204,22 @@ class TaskConfig:
             return (np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]]),
                     np.array([0.0, wn * wn]))
         return np.array(self.a_d, dtype=float), np.array(self.b_d, dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _riccati_solvable(alpha_d: tuple[float, ...], q_task: tuple[tuple[float, ...], ...]) -> bool:
+    """Whether the task-level Riccati equation of `alpha_d` (2,) and `q_task` (2, 2) is solved.
+
+    That is, has a finite stabilising solution. Cached: every construction of a TaskConfig
+    asks. Overflow warnings are silenced; the answer is the result.
+    """
+    with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            p_c = task_level.riccati(np.array(alpha_d), np.array(q_task))
+        except (np.linalg.LinAlgError, ValueError):  # ValueError: scipy's own overflow
+            return False
+    return bool(np.all(np.isfinite(p_c)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,7 +231,8 @@ class ConsensusConfig:
       graph: `Graph`: "complete" (the source's), "ring", "path", "star"
         (centre: agent 0) or "adjacency" (the matrix below).
       adjacency: weighted adjacency matrix (N x N, symmetric, >= 0, zero
-        diagonal, connected), used when graph = "adjacency".
+        diagonal, connected), used when graph = "adjacency" (if given with
+        another graph, still a finite matrix).
     """
 
     SECTION: ClassVar[str] = "consensus"
@@ -195,6 +245,8 @@ class ConsensusConfig:
         if self.graph is Graph.ADJACENCY and not self.adjacency:
             checks.fail("adjacency", "an N x N matrix when graph = 'adjacency'", [],
                         section=self.SECTION)
+        if self.adjacency:  # its N x N shape and weights are the config's (it knows N)
+            checks.matrix("adjacency", self.adjacency, section=self.SECTION)
 
     def adjacency_matrix(self, nagent: int) -> np.ndarray:
         """(nagent, nagent) adjacency matrix of the interaction graph."""
@@ -214,7 +266,8 @@ class NoiseConfig:
       enabled: draw the noises; false gives the noise-free runs of the
         theorems (the filters keep Q and R as their design model).
       process_var: q in Q = q I_2, the continuous-time covariance (intensity)
-        of the process noise on [force, rate], paper 0.095.
+        of the process noise on [force, rate], paper 0.095; at most
+        `FORCE_LIMIT_N` squared (1e200).
       measurement_var: R, the per-sample variance of the measured force at
         the control rate, N^2; paper 2.24. Must be > 0 (the filter divides by it).
       discretization: `Discretization` of Q: "van_loan" (default, exact for
@@ -228,7 +281,8 @@ class NoiseConfig:
     discretization: Discretization = Discretization.VAN_LOAN
 
     def __post_init__(self):
-        checks.nonnegative("process_var", self.process_var, section=self.SECTION)
+        checks.nonnegative("process_var", self.process_var, section=self.SECTION,
+                           most=FORCE_LIMIT_N ** 2)
         checks.positive("measurement_var", self.measurement_var, section=self.SECTION)
 
     def process_cov(self, dt_s: float) -> np.ndarray:
