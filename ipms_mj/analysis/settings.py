@@ -14,6 +14,7 @@ simulation by `AnalysisConfig.check_trials`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -100,10 +101,11 @@ class AnalysisConfig:
     Attributes:
       team_output: `TeamOutput`: the RMSE's team output, "average" (compared
         with y_t) or "sum" (compared with N y_t).
-      steady_s: steady-state window (start, end), s.
-      transient_s: transient window (start, end), s.
+      steady_s: steady-state window (start, end), s, 0 <= start < end, finite.
+      transient_s: transient window (start, end), s, as steady_s.
       filter_hz: zero-phase Butterworth low-pass cut-off applied before the
-        analyses, Hz; 0 disables it.
+        analyses, Hz, in [1e-6 fs/2, fs/2) (`signals.MIN_CUTOFF_FRACTION`);
+        0 disables it.
       drop_outliers: drop trials in which some finger's mean force is below
         outlier_force_n (the study dropped 28 of 210 trials so). Off by
         default, like ``analyze``'s ``--drop-outliers``, so that a batch's
@@ -123,8 +125,8 @@ class AnalysisConfig:
     def __post_init__(self):
         for name in ("steady_s", "transient_s"):
             win = getattr(self, name)
-            if len(win) != 2 or not (0 <= win[0] < win[1]):
-                checks.fail(name, "(start, end) with 0 <= start < end, s", list(win),
+            if len(win) != 2 or not (0 <= win[0] < win[1] < math.inf):
+                checks.fail(name, "(start, end) with 0 <= start < end finite, s", list(win),
                             section=self.SECTION)
         checks.nonnegative("filter_hz", self.filter_hz, section=self.SECTION)
         checks.nonnegative("outlier_force_n", self.outlier_force_n, section=self.SECTION)

@@ -20,6 +20,10 @@ from ipms_mj.analysis.errors import AnalysisError, check_choice
 _FILTER_CHUNK_SAMPLES = 1 << 20
 """Samples (about 8 MB of float64) filtered per call of sosfiltfilt."""
 
+MIN_CUTOFF_FRACTION = 1e-6
+"""Smallest cut-off, as a fraction of fs/2. Near 1e-9 the poles are within float64 rounding
+of 1 and sosfiltfilt's initial state is a singular system; 1e-6 leaves three decades."""
+
 
 class CutoffConvention(enum.Enum):
     """Where the cut-off frequency lies on the zero-phase (two-pass) response."""
@@ -65,7 +69,7 @@ def butterworth_sos(fs_hz: float, *, cutoff_hz: float = 15.0, order: int = 2,
 
     Args:
       fs_hz: sampling rate, Hz.
-      cutoff_hz: cut-off, Hz, in (0, fs/2).
+      cutoff_hz: cut-off, Hz, in [MIN_CUTOFF_FRACTION fs/2, fs/2).
       order: order of one pass, >= 1.
       convention: where the cut-off sits on the zero-phase response.
 
@@ -82,6 +86,10 @@ def butterworth_sos(fs_hz: float, *, cutoff_hz: float = 15.0, order: int = 2,
             f"filter cut-off must lie in (0, fs/2) = (0, {fs_hz / 2:.6g}) Hz, "
             f"got {cutoff_hz:g} Hz"
         )
+    if cutoff_hz < MIN_CUTOFF_FRACTION * fs_hz / 2:
+        raise AnalysisError(f"filter cut-off must be >= {MIN_CUTOFF_FRACTION:g} fs/2 = "
+                            f"{MIN_CUTOFF_FRACTION * fs_hz / 2:.6g} Hz (a lower one is singular "
+                            f"in float64), got {cutoff_hz:g} Hz")
     convention = check_choice(CutoffConvention, convention, name="cutoff convention")
     fd_hz = design_frequency_hz(cutoff_hz, fs_hz, int(order), convention)
     return signal.butter(int(order), fd_hz, fs=fs_hz, output="sos")
