@@ -65,6 +65,10 @@ from ipms_mj.plants.streams import Noise
 CONTACT_EPS_N = 1e-9
 """A pad force at or below this counts as no contact (N)."""
 
+MAX_SUBSTEPS = 10_000
+"""Physics steps per control period, at most: 10^4 MuJoCo steps per sample already make a
+trial of 23,001 samples 2.3e8 steps; a finer timestep only slows the run."""
+
 
 def substeps(dt_s: float, timestep_s: float) -> int:
     """Physics steps per control period.
@@ -74,9 +78,15 @@ def substeps(dt_s: float, timestep_s: float) -> int:
       timestep_s: physics timestep, s.
 
     Raises:
-      ConfigError: if the control period is not a whole number of physics steps.
+      ConfigError: if the control period is not a whole number of physics steps, or more
+        than `MAX_SUBSTEPS`.
     """
     ratio = dt_s / timestep_s
+    if not ratio <= MAX_SUBSTEPS:
+        raise ConfigError(
+            f"apparatus.timestep_s: must divide the control period 1/trial.control_rate_hz = "
+            f"{dt_s:g} s into at most {MAX_SUBSTEPS} physics steps, got {timestep_s:g} s "
+            f"({ratio:.6g} steps)")
     count = round(ratio)
     if count < 1 or abs(ratio - count) > 1e-9 * ratio:
         raise ConfigError(
@@ -230,7 +240,7 @@ class ApparatusPlant:
                 nq=model.nq, nu=model.nu,
                 nsensordata=model.nsensordata, nsub=self.nsub,
                 current_sensors=int(params.current_sensors), beam_adr=ids.beam_angle_adr,
-                max_lost=int(np.ceil(params.max_contact_loss_s / law.dt_s)),
+                max_lost=int(min(np.ceil(params.max_contact_loss_s / law.dt_s), law.nstep)),
                 dt_s=law.dt_s, timestep_s=params.timestep_s, preload_n=params.preload_n,
                 contact_eps_n=CONTACT_EPS_N)
         beam = np.zeros(13) if law.beam is None else law.beam.packed

@@ -71,13 +71,14 @@ class ApparatusParams:
         gravity: gravity on (-9.81 m/s^2 along z) or off.
         timestep_s: physics timestep (s), default 0.0005 (2 substeps per 1 kHz
             control period). It must divide the control period into a whole
-            number of physics steps and keep the contact oscillator within
+            number of physics steps (at most 10,000) and keep the contact oscillator within
             STABILITY_MARGIN of its Euler stability limit
             (see `max_stable_timestep_s`).
 
         max_contact_loss_s: a closed-loop trial fails when a finger's pad
             reads no contact force for longer than this (s), default 0.5 s
-            (the fingers start resting on their pads with preload_n).
+            (the fingers start resting on their pads with preload_n); longer
+            than the trial: never.
 
         preload_n: force with which each finger rests on its pad before the
             trial (N), default 0.5 N (10 % of the per-finger target; a resting
