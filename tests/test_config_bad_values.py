@@ -8,6 +8,7 @@ import dataclasses
 import re
 import signal
 
+import numpy as np
 import pytest
 from conftest import make_config
 from hypothesis import given, settings
@@ -16,14 +17,17 @@ from hypothesis import strategies as st
 import ipms_mj
 from ipms_mj import cli
 from ipms_mj import config as config_mod
+from ipms_mj.analysis import AnalysisError
+from ipms_mj.analysis.signals import lowpass
+from ipms_mj.plants import apparatus
 
 KEYS = [f"{section.name}.{field.name}" for section in dataclasses.fields(config_mod.Config)
         for field in dataclasses.fields(getattr(config_mod.Config(), section.name))]
 """Every key of ``config show``, read off the Config dataclass (a new key is covered)."""
 
 FIXED_BAD = ('"x"', "true", "[]", "[[]]", "[1, 2, 3]", "[[1, 2], [3]]", "[[[1]]]", '[["a"]]',
-             "0", "-1", "nan", "inf", "-inf", "1e308")
-"""14 values of the wrong type, shape or range, as --set text."""
+             "0", "-1", "nan", "inf", "-inf", "1e308", "1e-300")
+"""The 14 values of issue 20 (wrong type, shape or range) and a tiny one, as --set text."""
 
 SHORT = ("trial.duration_s=1", "trial.control_rate_hz=200", "analysis.steady_s=[0.5,1]",
          "analysis.transient_s=[0.2,0.5]")
@@ -120,3 +124,25 @@ def test_run_refuses_a_huge_control_rate_promptly():
     with within_seconds(20), pytest.raises(config_mod.ConfigError,
                                            match=r"trial\.control_rate_hz"):
         ipms_mj.run(make_config("trial.duration_s=1", "trial.control_rate_hz=1e308"))
+
+
+def test_a_timestep_of_too_many_physics_steps_is_refused():
+    # 1e-300 s divides 1 ms "exactly" (5e296 steps): before, accepted and an OverflowError later.
+    with pytest.raises(config_mod.ConfigError, match=r"apparatus\.timestep_s: must divide .* "
+                       r"into at most 10000 physics steps"):
+        apparatus.substeps(0.001, 1e-300)
+
+
+def test_a_contact_loss_longer_than_the_trial_never_ends_it():
+    # Before: int(ceil(1e308 / dt)) overflowed while the plant was built.
+    cfg = make_config(*SHORT, "apparatus.max_contact_loss_s=1e308")
+    trials = ipms_mj.run(cfg, plant=ipms_mj.Plant.APPARATUS)
+    assert not trials.failed.any()
+
+
+def test_a_cutoff_too_low_for_float64_is_refused():
+    # Before: 1e-7 Hz at 200 Hz (1e-9 of fs/2) designed a filter that sosfiltfilt could not
+    # start (numpy.linalg.LinAlgError: Singular matrix).
+    force = np.ones((1, 50, 4))
+    with pytest.raises(AnalysisError, match="cut-off must be >= 1e-06 fs/2 = 0.0001 Hz"):
+        lowpass(force, 200.0, cutoff_hz=1e-7)
