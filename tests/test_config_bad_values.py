@@ -60,6 +60,11 @@ def check_one(key: str, overrides: dict, base: config_mod.Config | None) -> None
     assert isinstance(cfg, config_mod.Config)
 
 
+def test_the_keys_are_those_config_show_prints():
+    shown = config_mod.Config().to_dict()  # what `config show` writes as TOML
+    assert KEYS == [f"{section}.{key}" for section, values in shown.items() for key in values]
+
+
 @pytest.mark.parametrize("key", KEYS)
 def test_fixed_bad_values_of_every_key_are_accepted_or_named(key):
     short = make_config(*SHORT)
@@ -146,3 +151,12 @@ def test_a_cutoff_too_low_for_float64_is_refused():
     force = np.ones((1, 50, 4))
     with pytest.raises(AnalysisError, match="cut-off must be >= 1e-06 fs/2 = 0.0001 Hz"):
         lowpass(force, 200.0, cutoff_hz=1e-7)
+
+
+def test_a_huge_contact_damping_is_refused_as_unstable():
+    # Before: sqrt(zeta^2 + 1) overflowed to inf, the limit was inf, the config accepted, and
+    # MuJoCo's state blew up in the first step (the trial failed after the run had begun).
+    with pytest.raises(config_mod.ConfigError, match=r"apparatus\.timestep_s: must be in \(0, "
+                       r"2e-310\] s for contact_stiffness_n_per_m=5000\.0, "
+                       r"contact_damping_n_s_per_m=1e\+308"):
+        make_config("apparatus.contact_damping_n_s_per_m=1e308")

@@ -181,9 +181,10 @@ def max_stable_timestep_s(
     Returns:
         The largest allowed timestep (s).
     """
-    omega = math.sqrt(stiffness_n_per_m / mass_kg)
-    zeta = damping_n_s_per_m / (2.0 * math.sqrt(stiffness_n_per_m * mass_kg))
-    return STABILITY_MARGIN * 2.0 * (math.sqrt(zeta * zeta + 1.0) - zeta) / omega
+    root_k, root_m = math.sqrt(stiffness_n_per_m), math.sqrt(mass_kg)  # no K m overflow
+    omega, zeta = root_k / root_m, damping_n_s_per_m / (2.0 * root_k * root_m)
+    # sqrt(zeta^2 + 1) - zeta written so that a huge zeta neither overflows nor cancels
+    return STABILITY_MARGIN * 2.0 / (math.hypot(zeta, 1.0) + zeta) / omega
 
 
 def _check_range(name: str, value: float, *, lo_open: bool) -> None:
