@@ -181,6 +181,7 @@ class TaskConfig:
         keys = ("task.a_d, task.b_d" if self.desired_form is DesiredForm.MATRICES
                 else "task.zeta, task.omega_n_rad_s")
         a_d, b_d = self.desired_matrices()
+        q_task = tuple(map(tuple, np.array(self.q_task, dtype=float).tolist()))  # hashable
         cases = [(1.0, "desired_form", self.desired_form.value, keys)]
         if self.moment_bandwidth_ratio != 1.0:
             cases.append((self.moment_bandwidth_ratio, "moment_bandwidth_ratio",
@@ -192,7 +193,7 @@ class TaskConfig:
             if not np.all(np.isfinite([*alpha_d, gamma_d])):
                 checks.fail(key, f"such that the desired response (set by {what}) has a "
                             "finite normal form", got, section=self.SECTION)
-            if not _riccati_solvable(tuple(alpha_d), self.q_task):
+            if not _riccati_solvable(tuple(alpha_d.tolist()), q_task):
                 checks.fail("q_task", "a Q_task whose task-level Riccati equation has a finite "
                             f"stabilising solution with the desired response of {what}",
                             self.q_task, section=self.SECTION)
