@@ -71,13 +71,14 @@ class ApparatusParams:
         gravity: gravity on (-9.81 m/s^2 along z) or off.
         timestep_s: physics timestep (s), default 0.0005 (2 substeps per 1 kHz
             control period). It must divide the control period into a whole
-            number of physics steps and keep the contact oscillator within
+            number of physics steps (at most 10,000) and keep the contact oscillator within
             STABILITY_MARGIN of its Euler stability limit
             (see `max_stable_timestep_s`).
 
         max_contact_loss_s: a closed-loop trial fails when a finger's pad
             reads no contact force for longer than this (s), default 0.5 s
-            (the fingers start resting on their pads with preload_n).
+            (the fingers start resting on their pads with preload_n); longer
+            than the trial: never.
 
         preload_n: force with which each finger rests on its pad before the
             trial (N), default 0.5 N (10 % of the per-finger target; a resting
@@ -180,9 +181,10 @@ def max_stable_timestep_s(
     Returns:
         The largest allowed timestep (s).
     """
-    omega = math.sqrt(stiffness_n_per_m / mass_kg)
-    zeta = damping_n_s_per_m / (2.0 * math.sqrt(stiffness_n_per_m * mass_kg))
-    return STABILITY_MARGIN * 2.0 * (math.sqrt(zeta * zeta + 1.0) - zeta) / omega
+    root_k, root_m = math.sqrt(stiffness_n_per_m), math.sqrt(mass_kg)  # no K m overflow
+    omega, zeta = root_k / root_m, damping_n_s_per_m / (2.0 * root_k * root_m)
+    # sqrt(zeta^2 + 1) - zeta written so that a huge zeta neither overflows nor cancels
+    return STABILITY_MARGIN * 2.0 / (math.hypot(zeta, 1.0) + zeta) / omega
 
 
 def _check_range(name: str, value: float, *, lo_open: bool) -> None:
