@@ -267,6 +267,27 @@ def test_export_leaves_failed_trials_out_of_the_csv_and_marks_them_in_the_mat(
     assert summaries[0] == summaries[1] == summaries[2]
 
 
+def test_export_converts_a_lab_csv_with_its_column_flags(capsys, tmp_path, batch):
+    path = write_lab_csv(tmp_path / "lab.csv", batch.t, batch.force)
+    code, _, err = run(capsys, "export", path, "--to", "mat")  # display_N: five columns
+    assert code == cli.EXIT_BAD_INPUT and "--fingers COL,COL,COL,COL" in err
+    assert not (tmp_path / "lab.mat").exists()
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    code, out, err = run(capsys, "export", path, "--to", "mat", *fingers)
+    assert code == 0 and out == f"-> {tmp_path / 'lab.mat'}\n"
+    assert "note: reading time from column 'time_s'" in err
+    mat = scipy.io.loadmat(tmp_path / "lab.mat")
+    np.testing.assert_array_equal(mat["force"], batch.force)  # repr in the CSV: exact
+    assert mat["trial_index"].ravel().tolist() == [k + 1 for k in range(batch.ntrial)]
+    code, _, err = run(capsys, "export", tmp_path / "lab.mat", "--to", "csv")
+    assert code == cli.EXIT_BAD_INPUT and "lab.csv: exists" in err  # the lab's file is kept
+    back = tmp_path / "back.csv"
+    assert run(capsys, "export", tmp_path / "lab.mat", "--to", "csv", "--out", back)[0] == 0
+    ids = [k + 1 for k in range(batch.ntrial)]
+    assert analyze_json(capsys, tmp_path, back)[0] == library(batch.t, batch.force,
+                                                              LAB_FINGERS, ids)
+
+
 EXPORT_BAD = {
     "no directory": (lambda d, t: [t / "none", "--to", "csv"],
                      "{t}/none: not a directory (expected a run directory"),
@@ -277,6 +298,12 @@ EXPORT_BAD = {
                       "--out {t}/no/x.csv: directory {t}/no does not exist"),
     "signals": (lambda d, t: [d, "--to", "csv", "--out", t / "x.csv", "--signals", "force,speed"],
                 "--signals force,speed: must be distinct names among force, rate, measured"),
+    "lab flags on a run": (lambda d, t: [d, "--to", "csv", "--out", t / "x.csv", "--fingers",
+                                         "a,b"],
+                           "--fingers, --time-column and --trial-column are for a lab's"),
+    "lab signals": (lambda d, t: [_csv(t).rename(t / "lab.csv"), "--to", "mat", "--out",
+                                  t / "x.mat", "--signals", "u", "--fingers", "a,b"],
+                    "--signals u: a lab file holds the force only"),
 }
 
 

@@ -1,4 +1,4 @@
-"""``ipms-mj export``: a run's trials as CSV or MATLAB .mat, in the formats ``analyze`` reads."""
+"""``ipms-mj export``: a run's trials or a lab's file as CSV or .mat, the formats analyze reads."""
 
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
+from ipms_mj.analysis.dataio import LAB_SUFFIXES
 from ipms_mj.atomic import atomic_open
+from ipms_mj.cli import labfile
 from ipms_mj.cli.common import InputError
 from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
 from ipms_mj.trials import AGENT_SIGNALS, Trials
@@ -24,36 +26,83 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``export``."""
     exp = sub.add_parser(
         "export", help="write a run's trials as CSV or .mat",
-        description="Write the trials of a run directory (trials.npz) as a long CSV or a "
-                    "MATLAB .mat file, in the formats ipms-mj analyze reads (docs/analysis.md).")
-    exp.add_argument("directory", type=Path, metavar="DIR", help="the run directory")
+        description="Write the trials of a run directory (trials.zarr or trials.npz), or the "
+                    "forces of a lab's CSV or .mat file, as a long CSV or a MATLAB .mat file, "
+                    "in the formats ipms-mj analyze reads (docs/analysis.md).")
+    exp.add_argument("path", type=Path, metavar="DIR",
+                     help="the run directory, or a lab's .csv or .mat file")
     exp.add_argument("--to", required=True, choices=FORMATS, help="the file format")
     exp.add_argument("--out", type=Path, metavar="FILE",
-                     help="the file to write (default: DIR/trials.csv or DIR/trials.mat)")
+                     help="the file to write (default: DIR/trials.csv or DIR/trials.mat; for "
+                          "a lab file, its name with the other suffix beside it)")
     exp.add_argument("--signals", metavar="A,B,...",
                      help="the (ntrial, nstep, N) arrays to write (default: force for csv; "
-                          f"for mat every array of trials.npz: {', '.join(AGENT_SIGNALS)}, ...)")
+                          f"for mat every array of trials.npz: {', '.join(AGENT_SIGNALS)}, ...; "
+                          "a lab file has force only)")
+    labfile.add_column_args(exp.add_argument_group(
+        "a lab file's columns", f"for a lab file only; without --fingers it must have "
+                                f"{LAB_AGENTS} fingers"))
+
+
+LAB_AGENTS = 4
+"""A lab file's finger count without ``--fingers``: the default config's agents.
+
+``export`` reads no config, so a lab file of another finger count names its columns.
+"""
 
 
 def export(args: argparse.Namespace) -> int:
-    """Run ``export``: read the run, check the signals, write the file."""
-    check_run_dir(args.directory)
+    """Run ``export``: read the run or lab file, check the signals, write the file."""
+    if args.path.suffix.lower() in LAB_SUFFIXES and not args.path.is_dir():
+        return _export_lab_file(args)
+    if (args.fingers, args.time_column, args.trial_column) != (None, None, None):
+        raise InputError(f"{args.path}: --fingers, --time-column and --trial-column are "
+                         "for a lab's .csv or .mat file, not a run directory")
+    check_run_dir(args.path)
     out = check_out_file(args.out if args.out is not None
-                         else args.directory / f"trials.{args.to}", f".{args.to}")
-    trials = load_run(args.directory)
+                         else args.path / f"trials.{args.to}", f".{args.to}")
+    trials = load_run(args.path)
     signals = None if args.signals is None else [s.strip() for s in args.signals.split(",")]
     if signals is not None:
         check_signals(signals, trials, flag="--signals")
     if args.to == "csv":
         kept = np.flatnonzero(~trials.failed)
         if not len(kept):
-            raise InputError(f"{args.directory}: every trial failed: nothing to export")
+            raise InputError(f"{args.path}: every trial failed: nothing to export")
         for k in trials.trial_index[trials.failed]:
             print(f"ipms-mj export: note: trial {k} failed in simulation: left out of the CSV",
                   file=sys.stderr)
         write_csv(out, trials.select(kept), signals or ["force"])
     else:
         write_mat(out, trials, signals)
+    print(f"-> {out}")
+    return 0
+
+
+def _export_lab_file(args: argparse.Namespace) -> int:
+    """Export a lab's CSV or .mat file: its forces, as the flags choose the columns."""
+    source = args.path
+    if args.out is None and source.with_suffix(f".{args.to}").exists():
+        raise InputError(f"{source.with_suffix(f'.{args.to}')}: exists (a lab's file is never "
+                         "replaced unasked); name the file to write with --out")
+    out = check_out_file(args.out if args.out is not None
+                         else source.with_suffix(f".{args.to}"), f".{args.to}")
+    if out.resolve() == source.resolve():
+        raise InputError(f"--out {out}: is the input file; name another")
+    if args.signals is not None and [s.strip() for s in args.signals.split(",")] != ["force"]:
+        raise InputError(f"--signals {args.signals}: a lab file holds the force only")
+    data = labfile.load(args, nagent=LAB_AGENTS,
+                        say=lambda text: print(f"ipms-mj export: note: {text}", file=sys.stderr))
+    if args.to == "csv":
+        _write_long_csv(out, data.t, data.trial_ids, list(data.agent_names), [data.force])
+    else:
+        arrays = {"t": data.t, "force": data.force,
+                  "trial_index": np.asarray(data.trial_ids, dtype=np.int64),
+                  "agent_names": np.array(list(data.agent_names), dtype=object)}
+        if data.target_force_n is not None:
+            arrays["target_force_n"] = np.float64(data.target_force_n)
+        with atomic_open(out, "wb") as handle:
+            scipy.io.savemat(handle, arrays, do_compression=False, oned_as="column")
     print(f"-> {out}")
     return 0
 
@@ -72,10 +121,25 @@ def write_csv(path: Path, trials: Trials, signals: list[str]) -> None:
     """
     names = list(trials.agent_names)
     header = names if signals == ["force"] else [f"{s}.{n}" for s in signals for n in names]
+    _write_long_csv(path, trials.t, trials.trial_index, header,
+                    [getattr(trials, s) for s in signals])
+
+
+def _write_long_csv(path: Path, t: np.ndarray, trial_ids, header: list[str],
+                    arrays: list[np.ndarray]) -> None:
+    """Write the long CSV: ``trial``, ``time`` (s), then `header`, one row per sample.
+
+    Args:
+      path: the CSV file, written atomically.
+      t: (nstep,) times, s.
+      trial_ids: ntrial integer trial labels.
+      header: the names of the columns of `arrays`, in order.
+      arrays: (ntrial, nstep, k) arrays whose columns, side by side, are `header`.
+    """
     with atomic_open(path, "w") as handle:
         handle.write(",".join(["trial", "time", *header]) + "\n")
-        for row, trial in enumerate(trials.trial_index):
-            block = np.column_stack([trials.t, *(getattr(trials, s)[row] for s in signals)])
+        for row, trial in enumerate(trial_ids):
+            block = np.column_stack([t, *(a[row] for a in arrays)])
             np.savetxt(handle, block, fmt=f"{int(trial)}" + f",{CSV_FLOAT}" * block.shape[1])
 
 
