@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("ipms_mj.theory")
 
-from ipms_mj import cli, runner  # noqa: E402
+from ipms_mj import analysis, cli, runner  # noqa: E402
 from ipms_mj import config as config_mod  # noqa: E402
 from ipms_mj.fit import params as params_mod  # noqa: E402
 from ipms_mj.fit import study  # noqa: E402
@@ -70,7 +70,9 @@ def test_planted_parameters_within_three_se(fits, index):
     z = z_scores(result, PLANTED[index])
     # 3 SE: 0.27 % two-sided per parameter if the SEs are right (seeded, so fixed).
     assert np.all(np.abs(z) < 3), dict(zip(KEYS, z.round(2), strict=True))
-    assert all(p["identified"] for p in result["params"].values()), result["params"]
+    # None beyond "weak" (the third set's R has relative SE 0.22, above identified's 0.2).
+    assert all(p["grade"] != "not identified" for p in result["params"].values()), \
+        result["params"]
     assert result["n_trials"] == 182 and len(result["statistics"]) == result["n_statistics"]
 
 
@@ -141,6 +143,73 @@ def test_cli_writes_json_and_a_config_batch_runs(tmp_path, capsys):
         # 3 SE, as above (40 trials: the SEs are larger, the check the same).
         assert abs(result["params"][key]["value"] - values[key]) < 3 * \
             result["params"][key]["se"], result["params"][key]
-    assert "model evaluation" in err and "mean_step[" in text
+    assert "mean_step[" in text
     assert cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "again"), "--config",
                      str(tmp_path / "fit.toml")]) == 0
+
+
+def test_progress_on_the_bar_and_the_parameter_table_last(small_study, capsys):
+    code, text, err = run(capsys, small_study, "--no-filter", "--params", "task.zeta")
+    assert code == 0, err
+    # Off a terminal the bar is silent: one line on stderr, no per-evaluation lines.
+    assert "model evaluation" not in err and len(err.strip().splitlines()) == 1, err
+    lines = text.strip().splitlines()
+    assert lines[-2].split()[-1] == "grade" and lines[-1].startswith("task.zeta "), lines[-3:]
+    assert " p = " in lines[-3], lines[-3]
+
+
+def test_bootstrap_of_one_refused_one_line_exit_2(small_study, capsys, tmp_path):
+    code, _, err = run(capsys, small_study, "--no-filter", "--params", "task.zeta",
+                       "--bootstrap", "1", "--json", tmp_path / "fit.json")
+    assert code == 2 and "--bootstrap: must be 0 (none) or an integer >= 2" in err, err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "fit.json").exists(), err
+
+
+def test_a_failed_bootstrap_refit_is_counted_and_the_json_strict(small_study, capsys, tmp_path,
+                                                                  monkeypatch):
+    solve, calls = study.Problem.solve, []
+
+    def failing_second_refit(self, start, progress=None, **kw):
+        calls.append(len(calls))
+        if len(calls) == 4:  # the two stages of the fit, then the refits: fail the second
+            raise analysis.AnalysisError("planted failure")
+        return solve(self, start, progress, **kw)
+
+    monkeypatch.setattr(study.Problem, "solve", failing_second_refit)
+    path = tmp_path / "fit.json"
+    code, text, err = run(capsys, small_study, "--no-filter", "--params", "task.zeta",
+                          "--bootstrap", "3", "--json", path)
+    assert code == 0, err
+    result = json.loads(path.read_text(), parse_constant=pytest.fail)
+    assert result["bootstrap"] == {"requested": 3, "refits": 2, "failed": 1,
+                                   "failures": ["study 1: planted failure"]}
+    assert result["n_bootstrap"] == 2 and result["params"]["task.zeta"]["se_bootstrap"] > 0
+    assert "2 of 3 refits used, 1 failed" in text
+
+
+# C_m with 3 agents (3 free numbers: the params module's docstring), 80 trials of 8 s at
+# 25 Hz, the noise low so that the shares dominate the covariances (a fit of ~10 s).
+CM_BASE = "[[0.010,0.002,-0.003],[0.002,0.012,-0.004],[-0.003,-0.004,0.015]]"
+# CM_BASE with its share-difference block A moved (log-Cholesky coordinates + (0.35, 0.1,
+# -0.25)) and its sum part kept: the family the fit varies, to 4 decimals. A = P C_m P
+# doubles from the base's (0.0141 against 0.0070 for the first share).
+CM_PLANTED = [[0.0163, -0.0092, 0.0007], [-0.0092, 0.0199, 0.0], [0.0007, 0.0, 0.0078]]
+THREE = ["agents.names=['a','b','c']", "noise.process_var=0.01", "noise.measurement_var=0.1"]
+
+
+def test_covariance_fit_recovers_a_planted_c_m(tmp_path, capsys):
+    data = tmp_path / "cm"
+    assert cli.main(["batch", "--trials", "80", "--seed", "3", "--out", str(data), "--set",
+                     "trial.duration_s=8", "trial.control_rate_hz=25", "analysis.filter_hz=0",
+                     "analysis.steady_s=[2,8]", "analysis.transient_s=[0.5,2]",
+                     f"shares.covariance={json.dumps(CM_PLANTED)}", *THREE]) == 0
+    path = tmp_path / "fit.json"
+    code, text, err = run(capsys, data / "trials.zarr", "--no-filter", "--window-steady", 2, 8,
+                          "--params", "shares.covariance", "--json", path, "--set",
+                          f"shares.covariance={CM_BASE}", *THREE)
+    assert code == 0, err
+    fit = json.loads(path.read_text())["params"]["shares.covariance"]
+    z = (np.array(fit["value"]) - CM_PLANTED) / np.array(fit["se"])
+    # 3 SE, as above; and the SEs small enough to tell the planted A from the base's.
+    assert np.all(np.abs(z) < 3), z.round(2)
+    assert fit["grade"] != "not identified" and fit["relative_se"] < 0.5, fit

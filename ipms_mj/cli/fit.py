@@ -6,13 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ipms_mj import store
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, STEP_WINDOW_S, _check_json_out
 from ipms_mj.cli.common import (
     InputError,
+    ProgressBar,
     config_args,
     nonnegative_float,
     nonnegative_int,
@@ -92,8 +91,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                                                    f"{STEP_WINDOW_S[1]:g})")
     _filter_args(study)
     study.add_argument("--bootstrap", type=nonnegative_int, default=0, metavar="N",
-                       help="also refit N studies simulated at the fit (parametric bootstrap "
-                            "SEs; each costs about one fit; default: 0)")
+                       help="also refit N >= 2 studies simulated at the fit (parametric "
+                            "bootstrap SEs; each costs about one fit; default: 0, none)")
     study.add_argument("--seed", type=nonnegative_int, default=0,
                        help="seed of the simulated studies: the reweighting one and the "
                             "bootstrap's (default: 0)")
@@ -184,6 +183,9 @@ def run_fit(args: argparse.Namespace) -> int:
                          "installation lacks") from None
     _check_json_out(args.json)
     _check_out(args.config_out, "--config")
+    if args.bootstrap == 1:
+        raise InputError("--bootstrap: must be 0 (none) or an integer >= 2 (an SD needs two "
+                         "refits), got 1")
     base = resolve_config(args)
     data = store.load_forces(args.path)
     for note in data.excluded:
@@ -198,11 +200,13 @@ def run_fit(args: argparse.Namespace) -> int:
         filter_hz=args.filter_hz, agent_names=data.agent_names)
     _say(f"{len(data.trial_ids)} trials, {len(problem.data.values)} statistics, "
          f"{len(start)} free parameters")
-    fit = study.fit_study(problem, start, seed=args.seed, progress=lambda n, cost: _say(
-        f"model evaluation {n}: cost {cost:.6g}"))
+    bars = _StageBars(study.typical_evaluations(problem))
+    fit = study.fit_study(problem, start, seed=args.seed, progress=bars)
+    bars.finish()
     if args.bootstrap:
-        fit = study.bootstrap(fit, args.bootstrap, seed=args.seed, progress=lambda b: _say(
-            f"bootstrap study {b} of {args.bootstrap} refitted"))
+        bar = ProgressBar(args.bootstrap, "fit, bootstrap refits")
+        fit = study.bootstrap(fit, args.bootstrap, seed=args.seed, progress=lambda _: bar(1))
+        bar.finish()
     out = {**fit.to_dict(), "source": str(args.path)}
     if args.json is not None:
         write_json(args.json, out)
@@ -215,27 +219,67 @@ def run_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+class _StageBars:
+    """`study.Progress` on a progress bar per stage, each of about `typical` evaluations.
+
+    A stage's bar holds below its end until the stage ends (the solver's count is
+    not known in advance).
+    """
+
+    def __init__(self, typical: int):
+        self.typical, self.stage, self.bar = typical, None, None
+
+    def __call__(self, stage: str, count: int) -> None:
+        if stage != self.stage:
+            self.finish()
+            self.stage, self.bar = stage, ProgressBar(self.typical, f"fit, {stage}")
+        if self.bar.done < self.typical - 1:
+            self.bar(1)
+
+    def finish(self) -> None:
+        """Complete the current stage's bar."""
+        if self.bar is not None:
+            self.bar.finish()
+
+
+def _numbers(value) -> list:
+    """A parameter's number(s) flattened (None for one that is not available)."""
+    return [value] if not isinstance(value, list) else [v for row in value for v in row]
+
+
 def format_study(out: dict) -> str:
-    """The text report of ``fit``: parameters, then the statistics side by side."""
-    lines = [f"{out['source']}: {out['n_trials']} trials, {out['n_statistics']} statistics, "
-             f"{out['nfev']} model evaluations, weighted residual sum of squares "
-             f"{out['chi2']:.4g}",
-             f"{'parameter':24s} {'value':>11s} {'SE':>10s}"
-             + (f" {'SE (bootstrap ' + str(out['n_bootstrap']) + ')':>20s}"
-                if out["n_bootstrap"] else "") + "  identified"]
-    for key, p in out["params"].items():
-        values = np.atleast_1d(np.asarray(p["value"], dtype=float)).ravel()
-        ses = np.atleast_1d(np.asarray(p["se"], dtype=float)).ravel()
-        boots = (np.atleast_1d(np.asarray(p["se_bootstrap"], dtype=float)).ravel()
-                 if "se_bootstrap" in p else [None] * len(values))
-        for j, (v, se, bse) in enumerate(zip(values, ses, boots, strict=True)):
-            label = key if len(values) == 1 else f"{key}[{j // int(len(values) ** 0.5)},"
-            label += "" if len(values) == 1 else f"{j % int(len(values) ** 0.5)}]"
-            boot = "" if bse is None else f" {bse:20.3g}"
-            flag = ("yes" if p["identified"] else f"NO: {p['why']}") if j == 0 else ""
-            lines.append(f"{label:24s} {v:11.5g} {se:10.3g}{boot}  {flag}")
-    lines.append(f"{'statistic':32s} {'data':>11s} {'fit':>11s} {'SD':>10s} {'z':>6s}")
+    """The text report of ``fit``: the statistics, the goodness of fit, the parameters last."""
+    lines = [f"{'statistic':32s} {'data':>11s} {'fit':>11s} {'SD':>10s} {'z':>6s}"]
     for name, s in out["statistics"].items():
         lines.append(f"{name:32s} {s['data']:11.5g} {s['fit']:11.5g} {s['sd']:10.3g} "
                      f"{(s['fit'] - s['data']) / s['sd']:6.2f}")
+    lines.append(
+        f"{out['source']}: {out['n_trials']} trials, {out['nfev']} model evaluations; "
+        f"chi2 = {out['chi2']:.4g} on {out['n_statistics']} statistics - "
+        f"{out['n_statistics'] - out['chi2_dof']} free parameters, expected "
+        f"{_text(out['chi2_expected'], '.3g')} +- {_text(out['chi2_sd'], '.2g')} for these "
+        f"correlated statistics: p = {_text(out['p_value'], '.2g')}")
+    boot = out.get("bootstrap")
+    if boot is not None:
+        lines.append(f"bootstrap: {boot['refits']} of {boot['requested']} refits used, "
+                     f"{boot['failed']} failed" + "".join(f"\n  {why}"
+                                                          for why in boot["failures"]))
+    lines.append(f"{'parameter':24s} {'value':>11s} {'SE':>10s}"
+                 + (f" {'SE (bootstrap)':>15s}" if boot is not None else "") + "  grade")
+    for key, p in out["params"].items():
+        values, ses = _numbers(p["value"]), _numbers(p["se"])
+        boots = (_numbers(p["se_bootstrap"]) if p.get("se_bootstrap") is not None
+                 else [None] * len(values))
+        n = round(len(values) ** 0.5)
+        for j, (v, se, bse) in enumerate(zip(values, ses, boots, strict=True)):
+            label = key if len(values) == 1 else f"{key}[{j // n},{j % n}]"
+            cell = "" if boot is None else f" {_text(bse, '15.3g'):>15s}"
+            grade = f"{p['grade']} ({p['why']})" if j == 0 else ""
+            lines.append(f"{label:24s} {_text(v, '11.5g'):>11s} {_text(se, '10.3g'):>10s}{cell}"
+                         f"  {grade}")
     return "\n".join(lines)
+
+
+def _text(value: float | None, spec: str) -> str:
+    """`value` formatted by `spec`, or "n/a" for a number that is not available."""
+    return "n/a" if value is None else format(value, spec)

@@ -24,8 +24,11 @@ import numpy as np
 from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.fit import trial as trial_mod
-from ipms_mj.fit.identify import RELATIVE_SE
 from ipms_mj.fit.setup import data_config
+
+RELATIVE_SE = 1.0
+"""SE / |value| below which a fitted trial's parameter is identified (the data tell
+the value from zero)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,8 +72,7 @@ class TrialFit:
     def to_dict(self) -> dict:
         """JSON-ready: params {name: {value, se, se_white, identified}}, table1, diagnostics.
 
-        identified: the SE is below `identify.RELATIVE_SE` times the value (``fit``'s
-        rule in log coordinates, to first order).
+        identified: the SE is below `RELATIVE_SE` times the value.
         """
         return {
             "params": {name: {"value": float(v), "se": float(s), "se_white": float(w),

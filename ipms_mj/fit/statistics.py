@@ -113,6 +113,11 @@ class DataStatistics:
         """(nstat,) sampling SDs: the weights are 1 / sd^2."""
         return np.sqrt(np.diag(self.cov))
 
+    @property
+    def correlation(self) -> np.ndarray:
+        """(nstat, nstat) the statistics' correlation matrix R = cov / (sd sd^T)."""
+        return self.cov / np.outer(self.sd, self.sd)
+
 
 def per_trial_terms(layout: Layout, force: np.ndarray) -> np.ndarray:
     """(K, nstat) terms g_k whose mean over trials is the statistic vector.
