@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from ipms_mj import config as config_mod
 from ipms_mj.fit import identify
 from ipms_mj.fit import params as params_mod
 
@@ -71,3 +72,27 @@ def test_chi2_reference_with_and_without_correlated_statistics():
     twice = np.vstack([jac, jac])
     corr = np.kron(np.ones((2, 2)), np.eye(40))
     np.testing.assert_allclose(identify.chi2_reference(twice, corr), (72.0, 288.0))
+
+
+def test_covariance_coordinates_move_only_what_the_shares_show():
+    cfg = config_mod.from_dict({})
+    param = params_mod.parse("shares.covariance", 4)[0].anchored(cfg)
+    free = param.free(cfg)
+    assert param.size == len(free) == 6  # N(N-1)/2 of C_m's N(N+1)/2 = 10 numbers
+    paper = np.array(cfg.shares.covariance)
+    np.testing.assert_allclose(param.value(free), paper, atol=1e-15)  # rounding only
+    # Every bound corner stays positive definite.
+    lower, upper = param.bounds()
+    for corner in (lower, upper, np.where(np.arange(6) % 2, lower, upper)):
+        assert np.linalg.eigvalsh(param.value(corner)).min() > 0, corner
+    # The part the normalised shares show, P C_m P, moves with the free numbers; the sum's
+    # regression on the differences stays the anchor's (the params module's docstring).
+    proj, q = np.eye(4) - 1 / 4, params_mod._basis(4)
+    anchor = q.T @ paper @ q
+    for step in (-0.5, 0.5):
+        moved = param.value(free + step)
+        assert not np.allclose(proj @ moved @ proj, proj @ paper @ proj, atol=1e-4)
+        inner = q.T @ moved @ q
+        np.testing.assert_allclose(np.linalg.solve(inner[:3, :3], inner[:3, 3]),
+                                   np.linalg.solve(anchor[:3, :3], anchor[:3, 3]),
+                                   rtol=1e-9)  # cond(A) < 4e4: rounding below 1e-11

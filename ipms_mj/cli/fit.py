@@ -74,8 +74,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     + ") from a set of trials by weighted least squares on the data's "
                     "statistics (mean step response of the team average, across-trial "
                     "covariance per sample and of trial means, within-trial covariance) "
-                    "against the model's exact moments, with standard errors and "
-                    "identifiability flags. docs/fit.md.")
+                    "against the model's exact moments, with standard errors, a grade of "
+                    "how well the data identify each parameter and the fit's p-value. "
+                    "docs/fit.md.")
     study.add_argument("path", type=Path, metavar="DATA",
                        help="a batch directory or force file, as for 'analyze'")
     study.add_argument("--params", metavar="KEY,KEY,...",
@@ -92,7 +93,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     _filter_args(study)
     study.add_argument("--bootstrap", type=nonnegative_int, default=0, metavar="N",
                        help="also refit N >= 2 studies simulated at the fit (parametric "
-                            "bootstrap SEs; each costs about one fit; default: 0, none)")
+                            "bootstrap SEs; each costs about half a fit; default: 0, none)")
     study.add_argument("--seed", type=nonnegative_int, default=0,
                        help="seed of the simulated studies: the reweighting one and the "
                             "bootstrap's (default: 0)")
@@ -243,7 +244,7 @@ class _StageBars:
 
 
 def _numbers(value) -> list:
-    """A parameter's number(s) flattened (None for one that is not available)."""
+    """A parameter's number, or its matrix's numbers row by row (None where not available)."""
     return [value] if not isinstance(value, list) else [v for row in value for v in row]
 
 
