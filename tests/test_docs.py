@@ -41,8 +41,6 @@ PREFIXES = (".venv/bin/ipms-mj ", "ipms-mj ")
 _BLOCK = re.compile(r"^(?:<!-- illustrative: (?P<why>.*?) -->\n)?```sh\n(?P<body>.*?)^```",
                     re.M | re.S)
 _XFAIL = {  # (page, part of the line): (why, run)
-    ("docs/fit.md", "shares.covariance"): (
-        "the C_m fit exits 2 (shares.covariance not finite), after 15 s of fitting", False),
 }
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
@@ -218,7 +216,10 @@ def _shortened(argv: list[str]) -> list[str]:
         extra += ["--repeats", "2", "--per-repeat", "1", "--window", "0", "1"]
     if command == "fit":
         extra += ["--window-steady", "1", "2", "--window-step", "0", "0.5"]
-        extra += ["--bootstrap", "2"] if "--bootstrap" in argv else []
+        # A C_m fit costs ~25 s a fit here (the share sampler at each model evaluation):
+        # one fit, no refits (tests/test_fit_study.py covers the bootstrap).
+        refits = "0" if any("shares.covariance" in word for word in argv) else "2"
+        extra += ["--bootstrap", refits] if "--bootstrap" in argv else []
     return [*argv, *extra]
 
 
