@@ -223,8 +223,8 @@ def _shortened(argv: list[str]) -> list[str]:
     return [*argv, *extra]
 
 
-def _analysis_inputs(text: str) -> None:
-    """docs/analysis.md's inputs: the README's runs/ring (shortened), lab.csv, its moment.csv."""
+def _lab_data_inputs(text: str) -> None:
+    """docs/lab-data.md's inputs: the README's runs/ring (shortened), lab.csv, its moment.csv."""
     assert _ipms(["batch", "--out", "runs/ring", *SHORT, "--trials", "2"]) == 0
     assert _ipms(["export", "runs/ring", "--to", "csv", "--out", "lab.csv"]) == 0
     Path("moment.csv").write_text(re.search(r"`moment.csv` is\n\n```\n(.*?)```", text,
@@ -238,7 +238,7 @@ def _fit_inputs(text: str) -> None:  # noqa: ARG001 (the page's text, unused her
                   "analysis.transient_s=[0.2,1]"]) == 0
 
 
-_INPUTS = {"docs/analysis.md": _analysis_inputs, "docs/fit.md": _fit_inputs}
+_INPUTS = {"docs/lab-data.md": _lab_data_inputs, "docs/fit.md": _fit_inputs}
 _RUN = [line for page in PAGES for line in _shell_lines(page) if line.illustrative is None]
 
 
