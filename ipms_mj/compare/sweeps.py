@@ -38,7 +38,7 @@ class SweepResult:
     Attributes:
       axes: the grid's axes, each the dotted keys varied together.
       points: the grid points, in grid order.
-      results: point key -> its record (docs/compare.md, ``sweep.json`` ``points``).
+      results: point key -> its record (docs/sweep.md, ``sweep.json`` ``points``).
       ran: keys of the points simulated by this call.
       kept: keys of the points taken from an earlier, interrupted sweep.
       paths: file kind (``json``, ``csv``, ``png``) -> path.
