@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import datetime
 import io
 import itertools
 import re
@@ -27,6 +28,9 @@ SETUP_RUN = "sh scripts/setup.sh && .venv/bin/ipms-mj simulate"
 SETUP_TEST = "sh scripts/setup.sh && .venv/bin/python -m pytest"
 PAGES = ["README.md", *(f"docs/{p.name}" for p in sorted((ROOT / "docs").glob("*.md")))]
 PREFIXES = (".venv/bin/ipms-mj ", "ipms-mj ")
+NOTES = sorted((ROOT / "docs" / "notes").glob("*.md"))
+PAGE_BYTES = 12 * 1024
+"""A reference page's limit (docs/config.md, generated, aside); dated studies go to docs/notes/."""
 
 # Shell blocks. Every ```sh block of README.md and docs/*.md is run by
 # test_shell_line_runs, line by line in page order, in one temporary directory
@@ -291,3 +295,83 @@ def test_shell_line_runs(line, page_dirs, monkeypatch):
     argv, stdout_to = _argv(line.text)
     done.add(line.lineno)
     assert _ipms(_shortened(argv), stdout_to) == 0
+
+
+# Reference pages and notes. A reference page says what a thing is and how to use it
+# (at most PAGE_BYTES); a dated measurement or study is a note in docs/notes/, named
+# YYYY-MM-DD-topic.md by the day it was made, linked from the page it supports. Links
+# between them must resolve, anchors included.
+_FENCE = re.compile(r"^```.*?^```", re.M | re.S)
+_LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def _prose(path: Path) -> str:
+    """The Markdown of `path` without its fenced code blocks."""
+    return _FENCE.sub("", path.read_text())
+
+
+def _anchors(path: Path) -> set[str]:
+    """The anchors GitHub gives the headings of `path` (a repeated one numbered -1, -2, ...)."""
+    anchors, counts = set(), {}
+    for heading in re.findall(r"^#{1,6} (.+)$", _prose(path), re.M):
+        slug = re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+        anchors.add(f"{slug}-{counts[slug]}" if slug in counts else slug)
+        counts[slug] = counts.get(slug, 0) + 1
+    return anchors
+
+
+def _links(path: Path) -> list[tuple[Path, str]]:
+    """The relative links of `path` as (file, anchor); external and mail links left out."""
+    out = []
+    for target in _LINK.findall(_prose(path)):
+        if re.match(r"[a-z]+:", target):
+            continue
+        name, _, anchor = target.partition("#")
+        out.append(((path.parent / name).resolve() if name else path, anchor))
+    return out
+
+
+def test_anchors_follow_githubs_slugs():
+    page = ROOT / "docs" / "lab-data.md"
+    assert {"1-input", "14-on-the-command-line-ipms-mj-analyze"} <= _anchors(page)
+
+
+def test_reference_pages_are_short():
+    sizes = {page: len((ROOT / page).read_bytes()) for page in PAGES}
+    long = {page: size for page, size in sizes.items()
+            if page not in ("README.md", "docs/config.md") and size > PAGE_BYTES}
+    assert not long, f"over {PAGE_BYTES} bytes (move dated studies to docs/notes/): {long}"
+    assert sizes["README.md"] < 8000
+
+
+def test_notes_are_dated_and_linked_from_a_reference_page():
+    assert NOTES, "docs/notes/ holds the dated studies"
+    linked = {file for page in PAGES for file, _ in _links(ROOT / page)}
+    for note in NOTES:
+        date = re.match(r"(\d{4}-\d{2}-\d{2})-[a-z0-9][a-z0-9-]*\.md$", note.name)
+        assert date, f"{note.name}: a note is named YYYY-MM-DD-topic.md"
+        datetime.date.fromisoformat(date.group(1))  # ValueError on a date that does not exist
+        assert note in linked, f"{note.name} is linked from no page of {PAGES}"
+
+
+def test_relative_links_and_their_anchors_resolve():
+    broken = [f"{page.relative_to(ROOT)} -> {file.relative_to(ROOT)}#{anchor}"
+              for page in [ROOT / p for p in PAGES] + NOTES for file, anchor in _links(page)
+              if not file.exists() or (anchor and file.suffix == ".md"
+                                       and anchor not in _anchors(file))]
+    assert not broken, broken
+
+
+def test_docs_pages_named_in_code_exist():
+    """A page (and anchor) the code, tests or scripts name, e.g. docs/reproduction.md#rmse.
+
+    ``#anchor`` is the placeholder of a docstring (compare/side_by_side.py), not an anchor.
+    """
+    for folder in ("ipms_mj", "controllers", "scripts", "tests"):
+        for source in (ROOT / folder).rglob("*.py"):
+            named = re.findall(r"docs/([\w./-]+?\.md)(?:#([\w-]+))?", source.read_text())
+            for name, anchor in named:
+                page = ROOT / "docs" / name
+                assert page.is_file(), f"{source.relative_to(ROOT)} names docs/{name}"
+                assert anchor in ("", "anchor") or anchor in _anchors(page), (
+                    f"{source.relative_to(ROOT)}: docs/{name}#{anchor}")
