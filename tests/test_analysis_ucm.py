@@ -218,7 +218,7 @@ def test_across_trials_invariant_to_a_common_offset(x, data):
 
 @pytest.mark.parametrize("jacobian", [None, [[1, 1, 1, 1], [-1, -1, 1, 1]]])
 def test_conversions_to_other_normalisations_stated_in_the_docs(jacobian):
-    """docs/analysis.md section 8: dV gives rho = V_UCM / V_TOT and r = v_UCM / v_ORT."""
+    """docs/statistics.md section 8: dV gives rho = V_UCM / V_TOT and r = v_UCM / v_ORT."""
     sub = subspaces(N, jacobian)
     rng = np.random.default_rng(6)
     x = rng.normal(size=(10, 40, N)) * [1.0, 0.5, 2.0, 0.8]

@@ -1,6 +1,6 @@
 """Reading a long-form CSV of finger forces (the CSV part of `ipms_mj.analysis.load_forces`).
 
-The format (docs/analysis.md section 1): a header, then one row per sample of
+The format (docs/lab-data.md section 1): a header, then one row per sample of
 one trial, with a trial column (integer or text labels), a time column (s)
 and force columns (N). The trial and time columns are the ones named (``--trial-column``,
 ``--time-column``), else the one header cell that is a common spelling

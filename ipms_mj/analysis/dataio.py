@@ -1,6 +1,6 @@
 """Loading force data: ``trials.npz``, a plain NPZ, a MATLAB ``.mat`` file or a long-form CSV.
 
-Accepted files (docs/analysis.md section 1):
+Accepted files (docs/lab-data.md section 1):
 
 - ``trials.npz`` written by `ipms_mj.trials.Trials.save`: arrays ``t`` and
   ``force`` (or another ``(ntrial, nstep, nagent)`` signal such as ``measured``),

@@ -40,7 +40,7 @@ class Row:
       published: where the published number it is compared with sits.
       anchor: the section of `DOC` that explains a difference.
       angle: True for a PC's angle: the paper prints signed eigenvectors'
-        angles in [0, 180] deg, compared as min(a, 180 - a) (docs/analysis.md section 7).
+        angles in [0, 180] deg, compared as min(a, 180 - a) (docs/statistics.md section 7).
     """
 
     key: str

@@ -38,7 +38,7 @@ def plot_batch(path: str | os.PathLike[str], trials: Trials, *, signal: str = "f
        one across-trial SD (ddof = 1), the desired response y_d and target y_t;
     2. the same, its force axis zoomed on what follows the rise (t >= `ZOOM_AFTER_S`);
     3. each finger's mean with its +- SD band, one panel per finger;
-    4. V_UCM / n_ucm and V_ORT / n_ort of the total-force task (docs/analysis.md
+    4. V_UCM / n_ucm and V_ORT / n_ort of the total-force task (docs/statistics.md
        section 8) at each sample, N^2 per degree of freedom, log scale (with 2
        or more trials).
 
