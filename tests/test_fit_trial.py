@@ -49,7 +49,8 @@ def test_planted_trial_recovered_within_four_se(trials_file, tmp_path, capsys):
         fit = params[key]
         # 4 SE. Checked by simulation (docs/notes/2026-12-15-fit-checks.md: 12 trials of
         # this setting x 7 parameters), the SEs are up to 1.32 times too small (z-score RMS
-        # per parameter <= 1.32, 1.12 overall); 4 reported SE are then >= 3 true SDs: 0.3 % two-sided.
+        # per parameter <= 1.32, 1.12 overall); 4 reported SE are then >= 3 true SDs: 0.3 %
+        # two-sided.
         assert abs(fit["value"] - value) < 4 * fit["se"], (key, fit, value)
         # The residuals are correlated over seconds: the white-noise SE is far too small.
         assert fit["se_white"] < fit["se"], (key, fit)
