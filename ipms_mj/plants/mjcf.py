@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 
 import mujoco
@@ -33,8 +34,22 @@ from ipms_mj.plants.params import (
     Condition,
 )
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-"""Directory of the apparatus MJCF files."""
+
+def _models_dir() -> Path:
+    """The directory of the apparatus MJCF files: the package's own in a wheel, else models/.
+
+    A wheel carries the repository's top-level models/ as package data,
+    ipms_mj/models (setup.py maps it); a checkout, an editable install
+    included, has no such directory and reads models/ beside the package.
+    """
+    packaged = resources.files("ipms_mj") / "models"
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parents[2] / "models"
+
+
+MODELS_DIR = _models_dir()
+"""Directory of the apparatus MJCF files (`_models_dir`)."""
 
 GRAVITY_M_PER_S2 = 9.81
 """Magnitude of gravity when it is on (m/s^2)."""
