@@ -1,9 +1,10 @@
 """The ``ipms-mj`` console script: signals and start-up, before any heavy import.
 
-Importing the command line pulls in MuJoCo, numba and SciPy (about a
-second); a Ctrl-C in that second, or a SIGTERM at any time (what a cluster's
-time limit sends), must end the program with one line and its exit code,
-never a traceback. This module imports only the standard library.
+Parsing a command line is quick, but a command's modules pull in MuJoCo,
+numba and SciPy (about a second) before it runs; a Ctrl-C in that second,
+or a SIGTERM at any time (what a cluster's time limit sends), must end the
+program with one line and its exit code, never a traceback. This module
+imports only the standard library.
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ this checkout, one of whose Python functions is *called*:
   (``--format zarr``, the default) or ``Trials.save`` (``--format npz``). What
   follows (run.json, summary.json, the printed lines) is not counted;
 - calls made while a module body executes (import time, also of modules
-  imported lazily during the run) are not counted; every project module the
-  CLI imports is imported before the profiler starts.
+  imported lazily during the run, the command's own module among them: the
+  CLI imports it after parsing) are not counted.
 
 The same command runs once first in a subprocess, unprofiled, so that numba's
 on-disk cache is warm (compiling under the profiler takes minutes); the
@@ -65,7 +65,7 @@ def reading_path(batch_args: list[str]) -> tuple[list[str], set[tuple[str, str]]
     """
     sys.path.insert(0, str(ROOT))
     from ipms_mj import cli  # noqa: PLC0415 (after the path is set)
-    from ipms_mj.cli.batch import batch_parser  # noqa: PLC0415
+    from ipms_mj.cli.parser import batch_parser  # noqa: PLC0415
     from ipms_mj.runner import engine  # noqa: PLC0415
     from ipms_mj.trials import Trials  # noqa: PLC0415
 

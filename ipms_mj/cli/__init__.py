@@ -18,21 +18,19 @@ work (nothing was simulated or analysed); 3 the run finished but some trials
 failed (their messages are printed and stored in ``run.json``; the other
 trials' results are written); 130 interrupted (Ctrl-C), 143 terminated
 (SIGTERM): every file written is complete, none half-written.
+
+The parser is built from light modules (`ipms_mj.cli.parser`); a command's
+module, and MuJoCo, numba or SciPy with it, is imported only to run it.
 """
 
 from __future__ import annotations
 
-import argparse
+import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
-from controllers.shares import SharesError
-from ipms_mj import analysis
-from ipms_mj import config as config_mod
-from ipms_mj.analysis.batch import FAILED_KEY
-from ipms_mj.cli import analyze, batch, compare_sweep_reproduce, export, fit, plot, simulate
-from ipms_mj.cli import predict as predict_cmd
 from ipms_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -42,62 +40,59 @@ from ipms_mj.cli.common import (
     RECORDING_NAME,
     SUMMARY_NAME,
     InputError,
-    config_args,
     end_made_dirs,
     resolve_config,
 )
+from ipms_mj.cli.parser import build_parser
 from ipms_mj.entry import stopped
-from ipms_mj.runner import engine
-from ipms_mj.store import provenance
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_RUN_STOPPED",
            "EXIT_TERMINATED", "EXIT_TRIALS_FAILED",
            "FAILED_KEY", "RECORDING_NAME", "SUMMARY_NAME", "build_parser", "main"]
 
-
-class _Version(argparse.Action):
-    """``--version``: asks git for the commit only when given (not on every parse)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        print(provenance.version_string())
-        parser.exit()
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(
-        prog="ipms-mj",
-        description="Inter-personal motor synergy: the collaboration control model on ideal "
-                    "double integrators and on a MuJoCo seesaw apparatus.")
-    parser.add_argument("--version", action=_Version, nargs=0,
-                        help="print the package version (and git commit) and exit")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    cfg = sub.add_parser("config", help="show the resolved configuration",
-                         description="Configuration tools.")
-    cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
-    show = cfg_sub.add_parser("show", help="print the fully resolved config as TOML",
-                              description="Print the fully resolved config as TOML; the output "
-                                          "loads back with --config.")
-    config_args(show)
-    simulate.simulate_parser(sub)
-    batch.batch_parser(sub)
-    analyze.add_parser(sub)
-    export.add_parser(sub)
-    plot.add_parser(sub)
-    compare_sweep_reproduce.add_parsers(sub)
-    predict_cmd.add_parser(sub)
-    fit.add_parsers(sub)
-    return parser
+_COMMANDS = {"simulate": ("simulate", "simulate"), "batch": ("batch", "batch"),
+             "analyze": ("analyze", "analyze"),
+             "compare": ("compare_sweep_reproduce", "run_compare"),
+             "sweep": ("compare_sweep_reproduce", "run_sweep"),
+             "reproduce": ("compare_sweep_reproduce", "run_reproduce"),
+             "export": ("export", "export"), "plot": ("plot", "plot"),
+             "predict": ("predict", "predict"), "fit-trial": ("fit", "run_fit_trial"),
+             "fit": ("fit", "run_fit")}
+"""Each command's module in this package and the function that runs it."""
 
 
-_COMMANDS = {"simulate": simulate.simulate, "batch": batch.batch, "analyze": analyze.analyze,
-             "compare": compare_sweep_reproduce.run_compare,
-             "sweep": compare_sweep_reproduce.run_sweep,
-             "reproduce": compare_sweep_reproduce.run_reproduce,
-             "export": export.export, "plot": plot.plot,
-             "predict": predict_cmd.predict, "fit-trial": fit.run_fit_trial,
-             "fit": fit.run_fit}
+def __getattr__(name: str) -> Any:
+    """``FAILED_KEY`` (`ipms_mj.analysis.batch.FAILED_KEY`), imported on first use (PEP 562)."""
+    if name == "FAILED_KEY":
+        from ipms_mj.analysis.batch import FAILED_KEY  # noqa: PLC0415 (SciPy: on use)
+
+        return FAILED_KEY
+    raise AttributeError(f"module 'ipms_mj.cli' has no attribute {name!r}")
+
+
+def _bad_input() -> tuple[type[Exception], ...]:
+    """The exceptions that mean bad input (exit 2), imported once one is being matched."""
+    from controllers.shares import SharesError  # noqa: PLC0415 (SciPy: a command ran)
+    from ipms_mj import analysis  # noqa: PLC0415
+    from ipms_mj import config as config_mod  # noqa: PLC0415
+    from ipms_mj.runner import engine  # noqa: PLC0415
+
+    return (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError,
+            engine.ClusterError)
+
+
+def _config_show(args) -> int:
+    """Run ``config show``: print the resolved config as TOML."""
+    sys.stdout.write(resolve_config(args).to_toml())
+    return 0
+
+
+def _command(name: str) -> Callable[[Any], int]:
+    """The function that runs command `name`, its module imported (MuJoCo, numba, SciPy...)."""
+    if name == "config":
+        return _config_show
+    module, function = _COMMANDS[name]
+    return getattr(importlib.import_module(f"ipms_mj.cli.{module}"), function)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -105,23 +100,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # for run.json
+    command = _command(args.command)  # still start-up (`ipms_mj.entry`): nothing runs yet
     try:
-        if args.command == "config":
-            sys.stdout.write(resolve_config(args).to_toml())
-            return 0
-        return _COMMANDS[args.command](args)
-    except (InputError, config_mod.ConfigError, analysis.AnalysisError, SharesError,
-            engine.ClusterError) as err:
-        end_made_dirs(remove=True)
-        print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
+        return command(args)
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM under the console script
         what, code = stopped(err)
         print(f"\nipms-mj {args.command}: {what}; files already written are complete, "
               "none is half-written (a sweep or a batch resumes with --resume)", file=sys.stderr)
         return code
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except _bad_input() as err:  # matched only after the two above, which need no import
+        end_made_dirs(remove=True)
+        print(f"ipms-mj {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     finally:
         end_made_dirs(remove=False)  # a run's directories are its own once it ran

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -16,8 +15,8 @@ from ipms_mj import analysis
 from ipms_mj import config as config_mod
 from ipms_mj.analysis import AnalysisConfig, AnalysisSettings, TeamOutput
 from ipms_mj.atomic import write_json
-from ipms_mj.cli.common import InputError, nonnegative_float, positive_float
-from ipms_mj.cli.labfile import add_column_args, load
+from ipms_mj.cli.common import InputError
+from ipms_mj.cli.labfile import load
 
 ANALYSIS_DEFAULTS = AnalysisConfig()
 """Defaults of ``analyze``: those of the config's ``analysis`` section."""
@@ -30,71 +29,8 @@ NAGENT = len(config_mod.AgentsConfig().names)
 """The fingers a lab file (CSV, .mat) must have without ``--fingers``: the config's agents."""
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``analyze``."""
-    ana = sub.add_parser(
-        "analyze", help="analyse finger forces from a file",
-        description="Run the analyses of docs/analysis.md (RMSE, PCA, UCM, step fit, C_m, R) "
-                    "on the finger forces of PATH and print a report.")
-    ana.add_argument("path", type=Path, metavar="PATH",
-                     help="trials.npz, trials.zarr (or a batch's directory), an NPZ or a .mat file "
-                          "of t (nstep,) s and force (ntrial, nstep, N) N, or a long CSV "
-                          "(comma, semicolon or tab) with a trial column, a time column (s) and "
-                          "one column per finger (N); docs/analysis.md")
-    lab = ana.add_argument_group("the data (lab recordings)")
-    lab.add_argument("--signal", default="force", metavar="NAME",
-                     help="the (ntrial, nstep, N) array of an NPZ or .mat file (force, "
-                          "measured, estimate, ...), or the NAME.FINGER columns of a CSV "
-                          "(default: %(default)s)")
-    add_column_args(lab)
-    lab.add_argument("--target", type=positive_float, metavar="N",
-                     help="per-finger target y_t, N (default: the file's target_force_n, else "
-                          f"{config_mod.TaskConfig().target_force_n:g} N)")
-    lab.add_argument("--step-time", type=_finite_float, metavar="S",
-                     help="time of the target's step in the record, s: times are shifted so "
-                          "that the step is at 0, where the windows are counted from "
-                          "(default: the step is at t = 0 of the file)")
-    lab.add_argument("--team-output", choices=[m.value for m in TeamOutput],
-                     default=ANALYSIS_DEFAULTS.team_output.value,
-                     help="the RMSE's team output: average (vs y_t) or sum (vs N y_t) "
-                          "(default: %(default)s)")
-    steady, transient = ANALYSIS_DEFAULTS.steady_s, ANALYSIS_DEFAULTS.transient_s
-    ana.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                     default=steady, help="steady-state window, s "
-                                          f"(default: {steady[0]:g} {steady[1]:g})")
-    ana.add_argument("--window-transient", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                     default=transient, help="transient window (for R), s "
-                                             f"(default: {transient[0]:g} {transient[1]:g})")
-    flt = ana.add_mutually_exclusive_group()
-    flt.add_argument("--filter-hz", type=positive_float, metavar="F",
-                     default=ANALYSIS_DEFAULTS.filter_hz,
-                     help="zero-phase Butterworth low-pass cut-off, Hz (default: %(default)g)")
-    flt.add_argument("--no-filter", dest="filter_hz", action="store_const", const=0.0,
-                     help="analyse the forces unfiltered")
-    ana.add_argument("--drop-outliers", action="store_true",
-                     help="drop trials in which some finger's mean force is below "
-                          f"{ANALYSIS_DEFAULTS.outlier_force_n:g} N (reported either way)")
-    ana.add_argument("--jacobian", default="total", metavar="total|FILE",
-                     help="task Jacobian of the UCM: total force (default), or a (k, N) "
-                          "matrix in a .npy, .csv (commas) or .txt (spaces) file, one column "
-                          "per finger in the data's order")
-    ana.add_argument("--json", type=Path, metavar="OUT",
-                     help="also write the numbers as JSON to OUT (its directory must exist)")
-
-
 def _note(line: str) -> None:
     print(f"ipms-mj analyze: note: {line}", file=sys.stderr)
-
-
-def _finite_float(text: str) -> float:
-    """Argument type: a finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return value
 
 
 def _shift_to_step(data: analysis.ForceData, step_time_s: float | None) -> analysis.ForceData:

@@ -15,54 +15,15 @@ from ipms_mj.analysis.batch import summarize_trial_chunks, summarize_trials
 from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
     EXIT_RUN_STOPPED,
-    SUMMARY_NAME,
     InputError,
     ProgressBar,
     checked_rrd,
-    dask_args,
-    nonnegative_int,
-    positive_int,
     resolve_config,
-    run_args,
     write_recording,
 )
-from ipms_mj.cli.live import live_args, live_view, serve_live
+from ipms_mj.cli.live import live_view, serve_live
 from ipms_mj.cli.run_output import exit_status, run_progress, write_run_json, write_summary
 from ipms_mj.runner import engine
-
-
-def batch_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``batch``."""
-    batch = sub.add_parser(
-        "batch", help="run many trials",
-        description=f"Run a batch of trials, chunk by chunk, into DIR/{store.ZARR_NAME} "
-                    f"(or DIR/{store.NPZ_NAME} with --format npz), and write DIR/run.json and "
-                    f"DIR/{SUMMARY_NAME} (the analyses, with the config's analysis section). "
-                    "docs/scaling.md: the store, --resume and Dask.")
-    batch.add_argument("--trials", type=positive_int, default=182,
-                       help="number of trials (default: %(default)s, the study's kept trials)")
-    batch.add_argument("--chunk", type=positive_int, default=256,
-                       help="trials simulated together, one store chunk, one Dask task (memory "
-                            "vs. speed; results do not depend on it; default: %(default)s)")
-    batch.add_argument("--format", choices=("zarr", "npz"), default="zarr",
-                       help=f"zarr: {store.ZARR_NAME}, chunked, compressed, resumable "
-                            f"(default); npz: one {store.NPZ_NAME}, all trials in memory")
-    batch.add_argument("--signals", metavar="A,B,...",
-                       help="signals to store (zarr; default: all the plant returns, "
-                            "task and moment included; must include force)")
-    batch.add_argument("--dtype", choices=store.DTYPES, default="float64",
-                       help="dtype of the stored signals (zarr; default: %(default)s)")
-    batch.add_argument("--resume", action="store_true",
-                       help=f"finish the interrupted batch in DIR/{store.ZARR_NAME}: only its "
-                            "missing chunks run (same config, seed, trials, chunk, signals)")
-    batch.add_argument("--rrd", type=Path, metavar="PATH",
-                       help="also write a Rerun recording of some trials to PATH")
-    batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
-                       help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")
-    live_args(batch)
-    dask_args(batch)
-    run_args(batch, default_out="runs/batch")
-    run_output.add_overwrite(batch)
 
 
 def _rrd_trial_ids(args: argparse.Namespace) -> tuple[int, ...]:

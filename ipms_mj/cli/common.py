@@ -1,4 +1,8 @@
-"""Shared pieces of the command line: argument types, config options, progress, outputs."""
+"""Shared pieces of the command line: argument types, config options, progress, outputs.
+
+Light to import (nothing beyond the standard library): the parser is built from it
+(`ipms_mj.cli.parser`); what a command runs imports the rest on use.
+"""
 
 from __future__ import annotations
 
@@ -12,16 +16,14 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ipms_mj import config as config_mod
-from ipms_mj.config import presets
+from ipms_mj.cli import defaults
 from ipms_mj.entry import EXIT_INTERRUPTED, EXIT_TERMINATED  # noqa: F401 (exit codes live here too)
-from ipms_mj.plants import mjcf
-from ipms_mj.plants.params import Condition
-from ipms_mj.runner import Plant, at_least
-from ipms_mj.trials import Trials
 
-if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
+if TYPE_CHECKING:  # each imports numba, MuJoCo or rerun (slow): only when a command runs
+    from ipms_mj import config as config_mod
     from ipms_mj.record import LiveView
+    from ipms_mj.runner import Plant
+    from ipms_mj.trials import Trials
 
 EXIT_RUN_STOPPED = 1
 """A run stopped by the file system (e.g. a full disk); the chunks it finished are kept."""
@@ -40,11 +42,21 @@ SUMMARY_NAME = "summary.json"
 """File name of the analysis summary `batch` writes in its output directory."""
 
 
+PLOT_NAME = "batch.png"
+"""Default file name of `plot`'s figure, in the run directory."""
+
+
+REPRODUCE_JSON, REPRODUCE_MD = "reproduce.json", "reproduce.md"
+"""File names `reproduce` writes in its output directory."""
+
+
 class InputError(Exception):
     """Bad input found before any work started."""
 
 
 def _int_at_least(text: str, low: int) -> int:
+    from ipms_mj.runner import at_least  # noqa: PLC0415 (the runner's own check, on use)
+
     try:
         return at_least(text, low)
     except ValueError as err:
@@ -85,21 +97,24 @@ def positive_float(text: str) -> float:
 def config_args(parser: argparse.ArgumentParser, *, file_flag: str = "--config") -> None:
     """Add --preset, --config (named `file_flag`, stored as ``config``), --set and --condition."""
     group = parser.add_argument_group("configuration (applied in this order)")
-    group.add_argument("--preset", choices=list(presets.PRESETS),
-                       help=f"named parameter set (default: {presets.DEFAULT_PRESET})")
+    group.add_argument("--preset", choices=list(defaults.PRESETS),
+                       help=f"named parameter set (default: {defaults.DEFAULT_PRESET})")
     group.add_argument(file_flag, dest="config", type=Path, metavar="FILE",
                        help="TOML file of overrides (as printed by 'config show')")
     group.add_argument("--set", dest="assignments", action="append", nargs="+", default=[],
                        metavar="KEY=VALUE",
                        help="override one field, e.g. --set consensus.eta=6 "
                             "shares.fixed='[0.3,0.2,0.2,0.3]' (keys as 'config show' prints)")
-    group.add_argument("--condition", choices=[c.value for c in Condition],
+    group.add_argument("--condition", choices=list(defaults.CONDITIONS),
                        help="apparatus condition, a shortcut for --set apparatus.condition=..., "
                             "applied last")
 
 
 def resolve_config(args: argparse.Namespace) -> config_mod.Config:
     """Preset (default: paper), then --config file, then --set, then --condition, validated."""
+    from ipms_mj import config as config_mod  # noqa: PLC0415 (numba, SciPy: on use)
+    from ipms_mj.config import presets  # noqa: PLC0415
+
     cfg = presets.preset(args.preset or presets.DEFAULT_PRESET)
     if args.config is not None:
         cfg = config_mod.load(args.config, cfg)
@@ -111,12 +126,22 @@ def resolve_config(args: argparse.Namespace) -> config_mod.Config:
     return cfg
 
 
+def plant(text: str) -> Plant:
+    """Argument type: a `ipms_mj.runner.Plant` by its value (the runner is imported on use)."""
+    if text not in defaults.PLANTS:
+        choices = ", ".join(map(repr, defaults.PLANTS))
+        raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {choices})")
+    from ipms_mj.runner import Plant  # noqa: PLC0415 (MuJoCo, numba: once a run is parsed)
+
+    return Plant(text)
+
+
 def run_args(parser: argparse.ArgumentParser, *, default_out: str,
-              default_plant: Plant = Plant.IDEAL) -> None:
+              default_plant: str = "ideal") -> None:
     """Add the options of a run: --plant, --seed, --threads, --out and the config."""
-    parser.add_argument("--plant", type=Plant, default=default_plant,
-                        choices=list(Plant), metavar="{" + ",".join(p.value for p in Plant) + "}",
-                        help=f"which plant closes the loop (default: {default_plant.value})")
+    parser.add_argument("--plant", type=plant, default=default_plant,
+                        metavar="{" + ",".join(defaults.PLANTS) + "}",
+                        help=f"which plant closes the loop (default: {default_plant})")
     parser.add_argument("--seed", type=nonnegative_int, default=0,
                         help="seed of the run; trial k uses its k-th stream (default: 0)")
     parser.add_argument("--threads", type=nonnegative_int, default=0,
@@ -125,6 +150,13 @@ def run_args(parser: argparse.ArgumentParser, *, default_out: str,
     parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR",
                         help="output directory (created; default: %(default)s)")
     config_args(parser)
+
+
+def add_overwrite(parser: argparse.ArgumentParser) -> None:
+    """Add ``--overwrite`` to a command that writes into ``--out`` (`run_output.claim`)."""
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the files of an earlier run in DIR (only files a run "
+                             "writes are removed; without it such a DIR is refused)")
 
 
 def dask_args(parser: argparse.ArgumentParser) -> None:
@@ -262,6 +294,8 @@ def scene(trials: Trials, config: config_mod.Config) -> dict:
     """
     if "qpos" not in trials.extra:
         return {}
+    from ipms_mj.plants import mjcf  # noqa: PLC0415 (MuJoCo: on use)
+
     return {"model": mjcf.build_model(config.apparatus), "qpos": trials.extra["qpos"]}
 
 

@@ -15,75 +15,20 @@ from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli import run_output
 from ipms_mj.cli.common import (
     EXIT_TRIALS_FAILED,
-    RECORDING_NAME,
+    REPRODUCE_JSON,
+    REPRODUCE_MD,
     InputError,
     ProgressBar,
-    config_args,
-    dask_args,
     default_rrd,
     live_warning,
-    nonnegative_int,
-    positive_int,
-    recorded_run_args,
     resolve_config,
 )
-from ipms_mj.cli.live import live_args, live_view, serve_live
+from ipms_mj.cli.live import live_view, serve_live
 from ipms_mj.plants import mjcf
 from ipms_mj.runner import engine
 
 if TYPE_CHECKING:  # ipms_mj.record imports rerun (slow): only when recording
     from ipms_mj.record import LiveView
-
-REPRODUCE_JSON, REPRODUCE_MD = "reproduce.json", "reproduce.md"
-"""File names `reproduce` writes in its output directory."""
-
-
-def _study_args(parser: argparse.ArgumentParser, *, trials: int, out: str) -> None:
-    parser.add_argument("--trials", type=positive_int, default=trials,
-                        help="trials per plant (default: %(default)s)")
-    parser.add_argument("--seed", type=nonnegative_int, default=0,
-                        help="seed; both plants get the same shares and noise (default: 0)")
-    parser.add_argument("--threads", type=nonnegative_int, default=0,
-                        help="MuJoCo batch threads (default: 0, all cores)")
-    parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR",
-                        help="output directory (created; default: %(default)s)")
-    run_output.add_overwrite(parser)
-    dask_args(parser)
-    config_args(parser)
-
-
-def add_parsers(sub: argparse._SubParsersAction) -> None:
-    """Register ``compare``, ``sweep`` and ``reproduce``."""
-    cmp = sub.add_parser(
-        "compare", help="ideal plant vs apparatus on the same config, seeds and noise",
-        description="Run both plants on the same config, seeds, shares and noise; write "
-                    "DIR/compare.json, DIR/compare.md, figures (PNG) and a recording of both "
-                    f"plants, DIR/{RECORDING_NAME}.")
-    recorded_run_args(cmp)
-    live_args(cmp)
-    _study_args(cmp, trials=10, out="runs/compare")
-
-    swp = sub.add_parser(
-        "sweep", help="compare the plants over a grid of parameters",
-        description="Compare the plants at every point of a grid and write DIR/sweep.csv, "
-                    "DIR/sweep.json and DIR/sweep.png (deviation against each swept value). "
-                    "KEY=V1,V2,... sweeps one config key; K1,K2=A1:B1,A2:B2 varies two keys "
-                    "together; several grids form their cartesian product. Values are TOML.")
-    swp.add_argument("grid", nargs="+", metavar="KEY=V1,V2,...",
-                     help="e.g. apparatus.contact_stiffness_n_per_m=500,5000,50000")
-    swp.add_argument("--resume", action="store_true",
-                     help="keep the finished points of an interrupted sweep in DIR")
-    _study_args(swp, trials=5, out="runs/sweep")
-
-    rep = sub.add_parser(
-        "reproduce", help="the published simulation study, on both plants",
-        description="Simulate the study's trials with per-trial sampled shares on the ideal "
-                    f"plant and on the apparatus (FIXED); write DIR/{REPRODUCE_JSON} and "
-                    f"DIR/{REPRODUCE_MD}: the paper's numbers side by side with the exact "
-                    "prediction and both plants (docs/reproduction.md), and the study's three "
-                    "tables (RMSE, PCA, UCM).")
-    _study_args(rep, trials=182, out="runs/reproduce")
-
 
 def _split_top_level(text: str, sep: str) -> list[str]:
     """Split `text` at `sep` outside brackets and quotes."""

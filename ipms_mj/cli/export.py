@@ -13,42 +13,12 @@ from ipms_mj.analysis.dataio import LAB_SUFFIXES
 from ipms_mj.atomic import atomic_open
 from ipms_mj.cli import labfile
 from ipms_mj.cli.common import InputError
+from ipms_mj.cli.defaults import LAB_AGENTS
 from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
-from ipms_mj.trials import AGENT_SIGNALS, Trials
+from ipms_mj.trials import Trials
 
-FORMATS = ("csv", "mat")
-"""Values of ``--to``; each is also the output file's extension (analyze goes by it)."""
 CSV_FLOAT = "%.17g"
 """Number format of the CSV: 17 significant digits read back to the same float64."""
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``export``."""
-    exp = sub.add_parser(
-        "export", help="write a run's trials as CSV or .mat",
-        description="Write the trials of a run directory (trials.zarr or trials.npz), or the "
-                    "forces of a lab's CSV or .mat file, as a long CSV or a MATLAB .mat file, "
-                    "in the formats ipms-mj analyze reads (docs/analysis.md).")
-    exp.add_argument("path", type=Path, metavar="DIR",
-                     help="the run directory, or a lab's .csv or .mat file")
-    exp.add_argument("--to", required=True, choices=FORMATS, help="the file format")
-    exp.add_argument("--out", type=Path, metavar="FILE",
-                     help="the file to write (default: DIR/trials.csv or DIR/trials.mat; for "
-                          "a lab file, its name with the other suffix beside it)")
-    exp.add_argument("--signals", metavar="A,B,...",
-                     help="the (ntrial, nstep, N) arrays to write (default: force for csv; "
-                          f"for mat every array of trials.npz: {', '.join(AGENT_SIGNALS)}, ...; "
-                          "a lab file has force only)")
-    labfile.add_column_args(exp.add_argument_group(
-        "a lab file's columns", f"for a lab file only; without --fingers it must have "
-                                f"{LAB_AGENTS} fingers"))
-
-
-LAB_AGENTS = 4
-"""A lab file's finger count without ``--fingers``: the default config's agents.
-
-``export`` reads no config, so a lab file of another finger count names its columns.
-"""
 
 
 def export(args: argparse.Namespace) -> int:

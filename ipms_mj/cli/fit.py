@@ -7,103 +7,11 @@ import sys
 from pathlib import Path
 
 from ipms_mj.atomic import write_json, write_text
-from ipms_mj.cli.analyze import ANALYSIS_DEFAULTS, STEP_WINDOW_S, _check_json_out
-from ipms_mj.cli.common import (
-    InputError,
-    ProgressBar,
-    config_args,
-    nonnegative_float,
-    nonnegative_int,
-    positive_float,
-    positive_int,
-    resolve_config,
-)
-from ipms_mj.cli.labfile import add_column_args, check_agents, load
+from ipms_mj.cli.analyze import _check_json_out
+from ipms_mj.cli.common import InputError, ProgressBar, resolve_config
+from ipms_mj.cli.labfile import check_agents, load
 from ipms_mj.compare.published import published
 from ipms_mj.fit import params as params_mod
-
-
-def _base_args(parser: argparse.ArgumentParser) -> None:
-    """The configuration of what is not fitted (--base FILE), and the fitted config written out."""
-    config_args(parser, file_flag="--base")
-    parser.add_argument("--config", dest="config_out", type=Path, metavar="OUT.toml",
-                        help="write the fitted model as a config TOML (runs with "
-                             "'batch --config OUT.toml')")
-    parser.add_argument("--json", type=Path, metavar="OUT", help="write the results as JSON")
-
-
-def _filter_args(parser: argparse.ArgumentParser) -> None:
-    flt = parser.add_mutually_exclusive_group()
-    flt.add_argument("--filter-hz", type=positive_float, metavar="F",
-                     default=ANALYSIS_DEFAULTS.filter_hz,
-                     help="zero-phase Butterworth low-pass of data and model alike, Hz "
-                          "(default: %(default)g)")
-    flt.add_argument("--no-filter", dest="filter_hz", action="store_const", const=0.0,
-                     help="fit the forces unfiltered")
-
-
-def _data_args(parser: argparse.ArgumentParser) -> None:
-    add_column_args(parser.add_argument_group("the data (lab recordings)"))
-
-
-def add_parsers(sub: argparse._SubParsersAction) -> None:
-    """Register ``fit-trial`` (and ``fit``)."""
-    one = sub.add_parser(
-        "fit-trial", help="fit zeta, wn, eta and the shares to one trial (Table I)",
-        description="Fit task.zeta, task.omega_n_rad_s, consensus.eta and the N shares to one "
-                    "trial's finger forces (the noise-free run as the conditional mean), with "
-                    "standard errors, then the paper's Table I: RMSE between the trial and "
-                    "the mean of 5 simulations at the fit. docs/fit.md.")
-    one.add_argument("path", type=Path, metavar="DATA",
-                     help="a batch directory or force file, as for 'analyze'")
-    one.add_argument("--trial", type=int, required=True, metavar="K",
-                     help="the trial's label in DATA (trial_index / the CSV's trial column)")
-    _data_args(one)
-    one.add_argument("--window", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                     help="fit (and RMSE) window, s (default: the whole trial)")
-    _filter_args(one)
-    one.add_argument("--repeats", type=positive_int, default=20,
-                     help="Table I repeats, each the mean of --per-repeat simulations "
-                          "(default: %(default)s)")
-    one.add_argument("--per-repeat", type=positive_int, default=5,
-                     help="simulations averaged per repeat (default: %(default)s, the paper's)")
-    one.add_argument("--seed", type=nonnegative_int, default=0,
-                     help="seed of the simulations (default: 0)")
-    one.add_argument("--png", type=Path, metavar="OUT.png",
-                     help="draw the trial, the fit and the simulations' band")
-    _base_args(one)
-
-    study = sub.add_parser(
-        "fit", help="fit study-level parameters to a set of trials by exact moments",
-        description="Estimate model parameters (default: " + ", ".join(params_mod.DEFAULT)
-                    + ") from a set of trials by weighted least squares on the data's "
-                    "statistics (mean step response of the team average, across-trial "
-                    "covariance per sample and of trial means, within-trial covariance) "
-                    "against the model's exact moments, with standard errors, a grade of "
-                    "how well the data identify each parameter and the fit's p-value. "
-                    "docs/fit.md.")
-    study.add_argument("path", type=Path, metavar="DATA",
-                       help="a batch directory or force file, as for 'analyze'")
-    _data_args(study)
-    study.add_argument("--params", metavar="KEY,KEY,...",
-                       help="config keys to fit, from " + ", ".join(params_mod.CHOICES)
-                            + " (default: the first five)")
-    steady = ANALYSIS_DEFAULTS.steady_s
-    study.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                       default=steady, help="steady-state window of the covariances, s "
-                                            f"(default: {steady[0]:g} {steady[1]:g})")
-    study.add_argument("--window-step", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                       default=STEP_WINDOW_S, help="window of the mean step response, s "
-                                                   f"(default: {STEP_WINDOW_S[0]:g} "
-                                                   f"{STEP_WINDOW_S[1]:g})")
-    _filter_args(study)
-    study.add_argument("--bootstrap", type=nonnegative_int, default=0, metavar="N",
-                       help="also refit N >= 2 studies simulated at the fit (parametric "
-                            "bootstrap SEs; each costs about half a fit; default: 0, none)")
-    study.add_argument("--seed", type=nonnegative_int, default=0,
-                       help="seed of the simulated studies: the reweighting one and the "
-                            "bootstrap's (default: 0)")
-    _base_args(study)
 
 
 def _check_out(path: Path | None, flag: str) -> None:

@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ipms_mj import analysis, store
-from ipms_mj.analysis.csvdata import TIME_COLUMN, TIME_SPELLINGS, TRIAL_COLUMN, TRIAL_SPELLINGS
 from ipms_mj.cli.common import InputError
-from ipms_mj.store.reader import StoredForces
+from ipms_mj.cli.defaults import TIME_SPELLINGS, TRIAL_SPELLINGS
+
+if TYPE_CHECKING:  # SciPy, zarr: only when a command reads its data
+    from ipms_mj import analysis
+    from ipms_mj.store.reader import StoredForces
 
 
 def names(text: str) -> tuple[str, ...]:
@@ -50,6 +53,9 @@ def load(args: argparse.Namespace, *, nagent: int, say: Callable[[str], None],
       say: prints a note line on stderr.
       signal: the signal to read.
     """
+    from ipms_mj import store  # noqa: PLC0415 (zarr, SciPy: on use)
+    from ipms_mj.analysis.csvdata import TIME_COLUMN, TRIAL_COLUMN  # noqa: PLC0415
+
     data = store.load_forces(Path(args.path), signal=signal, fingers=args.fingers,
                              nagent=nagent, time_column=args.time_column,
                              trial_column=args.trial_column)

@@ -7,30 +7,9 @@ import json
 from pathlib import Path
 
 from ipms_mj import config as config_mod
-from ipms_mj.cli.common import InputError, positive_int
+from ipms_mj.cli.common import PLOT_NAME, InputError
 from ipms_mj.cli.rundir import check_out_file, check_run_dir, check_signals, load_run
-from ipms_mj.figures.batch import BATCH_SIZE_PX, plot_batch
-
-PLOT_NAME = "batch.png"
-"""Default file name of the figure, in the run directory."""
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``plot``."""
-    plt = sub.add_parser(
-        "plot", help="draw a run's batch as a PNG",
-        description="Draw the batch of a run directory: the team average with its "
-                    "across-trial band (mean +- SD) against the desired response and the "
-                    "target, each finger, and the across-trial UCM/ORT variance over time.")
-    plt.add_argument("directory", type=Path, metavar="DIR", help="the run directory")
-    plt.add_argument("--out", type=Path, metavar="FILE.png",
-                     help=f"the PNG to write (default: DIR/{PLOT_NAME})")
-    plt.add_argument("--signal", default="force", metavar="NAME",
-                     help="the (ntrial, nstep, N) array to draw: force, measured, estimate, "
-                          "... (default: %(default)s)")
-    plt.add_argument("--size", type=positive_int, nargs=2, metavar=("W", "H"),
-                     default=BATCH_SIZE_PX, help="size of the PNG, pixels (default: "
-                                                 f"{BATCH_SIZE_PX[0]} {BATCH_SIZE_PX[1]})")
+from ipms_mj.figures.batch import plot_batch
 
 
 def _steady_window(directory: Path) -> tuple[float, float]:

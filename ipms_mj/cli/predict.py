@@ -3,30 +3,11 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ipms_mj import theory
 from ipms_mj.atomic import write_json
 from ipms_mj.cli.analyze import _check_json_out  # noqa: PLC2701 (the same --json check)
-from ipms_mj.cli.common import InputError, config_args, resolve_config
-
-DEFAULT_TRIALS = 182
-"""K of the default: the paper's number of trials."""
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``predict``."""
-    pred = sub.add_parser(
-        "predict", help="exact expected summary numbers of an ideal batch, with sampling SDs",
-        description="Predict, without simulating, the expected value of every quadratic "
-                    "number of an ideal batch's summary.json (UCM, PCA, RMSE, C_m; "
-                    "per sample, pooled and trial means) and its sampling SD for K trials "
-                    "(docs/theory.md says which numbers are exact).")
-    config_args(pred)
-    pred.add_argument("--trials", type=int, default=DEFAULT_TRIALS, metavar="K",
-                      help="number of trials K of the batch, >= 2 (default: %(default)s)")
-    pred.add_argument("--json", type=Path, metavar="OUT",
-                      help="also write the prediction as JSON to OUT (its directory must exist)")
+from ipms_mj.cli.common import InputError, resolve_config
 
 
 def predict(args: argparse.Namespace) -> int:

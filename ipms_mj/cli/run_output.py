@@ -43,13 +43,6 @@ RUN_FILES = (
 """Names of the files (and the ``trials.zarr`` store) any command writes in its ``--out``."""
 
 
-def add_overwrite(parser: argparse.ArgumentParser) -> None:
-    """Add ``--overwrite`` to a command that writes into ``--out``."""
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace the files of an earlier run in DIR (only files a run "
-                             "writes are removed; without it such a DIR is refused)")
-
-
 def previous_run_files(out: Path) -> list[Path]:
     """The files of `RUN_FILES` present in `out`, in that order."""
     return [out / name for name in RUN_FILES if (out / name).exists()]

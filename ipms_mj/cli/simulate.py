@@ -7,29 +7,9 @@ import time
 
 from ipms_mj.analysis.batch import summarize_trials
 from ipms_mj.cli import run_output
-from ipms_mj.cli.common import (
-    RECORDING_NAME,
-    SUMMARY_NAME,
-    default_rrd,
-    recorded_run_args,
-    resolve_config,
-    run_args,
-    write_recording,
-)
-from ipms_mj.cli.live import live_args, live_view, serve_live
-from ipms_mj.runner import Plant, run
-
-
-def simulate_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``simulate``."""
-    sim = sub.add_parser("simulate", help="run one trial (default: on the apparatus)",
-                         description="Run one trial, by default on the MuJoCo apparatus, and "
-                                     f"write DIR/trials.npz, DIR/run.json, DIR/{SUMMARY_NAME} "
-                                     f"and a Rerun recording, DIR/{RECORDING_NAME}.")
-    recorded_run_args(sim)
-    live_args(sim)
-    run_args(sim, default_out="runs/simulate", default_plant=Plant.APPARATUS)
-    run_output.add_overwrite(sim)
+from ipms_mj.cli.common import default_rrd, resolve_config, write_recording
+from ipms_mj.cli.live import live_view, serve_live
+from ipms_mj.runner import run
 
 
 def simulate(args: argparse.Namespace) -> int:
