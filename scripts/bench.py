@@ -77,6 +77,11 @@ the allocator reuses it afterwards). JSON keys are stable:
   ``--only memory``, ``--only dask`` run one group alone). batch_peak_rss_mb
   is for 20,000 ideal trials x 23 s (force only, float32: ~7.4 GB of disk).
 
+- cli_help_s: the slowest help: for ``ipms-mj --help``, each ``ipms-mj CMD
+  --help`` and ``ipms-mj config show --help``, the median wall time of
+  ``--repeat`` (at least 5) runs of the console script in a fresh process, s;
+  the largest of these medians (target <= 0.5). ``--only help`` runs it alone.
+
 ``batch_cli_s`` runs ``batch`` as it is: since issue 12 it writes
 ``trials.zarr`` (compressed) instead of ``trials.npz``.
 
@@ -91,6 +96,9 @@ import contextlib
 import io
 import json
 import platform
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -183,6 +191,22 @@ def _cli(argv: list[str]) -> None:
         code = cli.main(argv)
     if code != 0:
         raise RuntimeError(f"ipms-mj {' '.join(argv)} exited {code}: {err.getvalue()}")
+
+
+def bench_cli_help(repeat: int) -> dict[str, float]:
+    """The slowest help's median wall time, s, each run in a fresh process (cli_help_s)."""
+    script = Path(sys.executable).with_name("ipms-mj")
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "ipms_mj.cli"]
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command")  # noqa: SLF001
+    medians = []
+    for argv in [[], *([name] for name in sub.choices), ["config", "show"]]:
+        times = []
+        for _ in range(repeat):
+            start = time.perf_counter()
+            subprocess.run([*command, *argv, "--help"], check=True, stdout=subprocess.DEVNULL)
+            times.append(time.perf_counter() - start)
+        medians.append(statistics.median(times))
+    return {"cli_help_s": max(medians)}
 
 
 def bench_rrd(assignments: list[str], ntrial: int, repeat: int) -> dict[str, float]:
@@ -303,9 +327,10 @@ def main() -> None:
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
-    parser.add_argument("--only", choices=("predict", "store", "memory", "dask", "fit"),
+    parser.add_argument("--only", choices=("predict", "store", "memory", "dask", "fit", "help"),
                         help="run only this group of figures: predict (with ideal_batch_s), "
-                             "or store, memory, dask (scripts/bench_store.py), or fit")
+                             "or store, memory, dask (scripts/bench_store.py), fit, or help "
+                             "(cli_help_s)")
     args = parser.parse_args()
     ntrial, duration = (20, 5.0) if args.quick else (182, 23.0)
     assignments = [f"trial.duration_s={duration}", "trial.control_rate_hz=1000.0"]
@@ -317,7 +342,8 @@ def main() -> None:
     groups = {"store": lambda: bench_store(cfg, ntrial),
               "memory": lambda: bench_memory(assignments, 2000 if args.quick else
                                              PEAK_RSS_TRIALS, duration),
-              "dask": lambda: bench_dask(cfg, ntrial), "fit": lambda: bench_fit(cfg, ntrial)}
+              "dask": lambda: bench_dask(cfg, ntrial), "fit": lambda: bench_fit(cfg, ntrial),
+              "help": lambda: bench_cli_help(max(args.repeat, 5))}
     if args.only in groups:
         results.update(groups[args.only]())
         _report(results, args.json)
