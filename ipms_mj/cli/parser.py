@@ -189,7 +189,7 @@ def analyze_parser(sub: argparse._SubParsersAction) -> None:
 def export_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``export``."""
     exp = sub.add_parser(
-        "export", help="write a run's trials as CSV or .mat",
+        "export", help="write a run's trials, or a lab's file, as CSV or .mat",
         description="Write the trials of a run directory (trials.zarr or trials.npz), or the "
                     "forces of a lab's CSV or .mat file, as a long CSV or a MATLAB .mat file, "
                     "in the formats ipms-mj analyze reads (docs/analysis.md).")
