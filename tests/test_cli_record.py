@@ -85,6 +85,18 @@ def test_batch_creates_the_rrd_directory_as_docs_recording_shows(tmp_path, capsy
     assert trial_roots(rrd) == {"trial_0"}
 
 
+@pytest.mark.parametrize("command", ["simulate", "batch"])
+def test_an_rrd_naming_a_directory_is_refused_before_any_work(tmp_path, capsys, command):
+    (tmp_path / "old").mkdir()
+    for rrd in (f"{tmp_path}/new/", str(tmp_path / "old")):  # was: a file named new, or old's
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main([command, "--out", str(tmp_path / "run"), "--rrd", rrd, *SHORT])
+        assert exit_info.value.code == cli.EXIT_BAD_INPUT
+        assert (f"error: argument --rrd: must name a file, got the directory {rrd!r}"
+                in capsys.readouterr().err)
+    assert sorted(tmp_path.iterdir()) == [tmp_path / "old"]
+
+
 def test_a_refused_batch_removes_the_directories_it_created(tmp_path, capsys):
     (tmp_path / "kept").mkdir()  # there before: stays, although empty
     code = cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "kept" / "batch"),

@@ -617,3 +617,15 @@ def test_a_screenshot_script_run_by_another_python_says_to_use_the_venvs(tmp_pat
         f"{path}: ipms-mj is not installed in {sys._base_executable}; run it with the "
         f"Python it is installed in: .venv/bin/python scripts/{script} ... (scripts/setup.sh "
         "makes .venv)"]
+
+
+@pytest.mark.parametrize(("rate_hz", "frames"), [
+    (100.0, [0, 10, 20, 30]),  # 1 kHz samples, every 10th
+    (1e6, list(range(31))),  # faster than the samples: every sample
+    (1e-300, [0]),  # slower than one frame a trial (was: an overflow in the stride)
+])
+def test_display_frames_at_any_positive_rate(rate_hz, frames):
+    from ipms_mj.record.scene3d import display_frames  # noqa: PLC0415
+
+    t = np.arange(31) / 1000.0
+    assert display_frames(t, rate_hz).tolist() == frames

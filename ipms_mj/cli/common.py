@@ -246,10 +246,19 @@ def prepare_out(path: Path) -> Path:
     return path
 
 
+def rrd_file(text: str) -> Path:
+    """Argument type of ``--rrd``: a file's path (one ending in a separator names a directory)."""
+    if text.endswith(("/", os.sep)) or Path(text).is_dir():
+        raise argparse.ArgumentTypeError(
+            f"must name a file, got the directory {text!r} (e.g. "
+            f"{str(Path(text) / RECORDING_NAME)!r})")
+    return Path(text)
+
+
 def recorded_run_args(parser: argparse.ArgumentParser) -> None:
     """Add --rrd PATH and --no-rrd, of a command that records by default (`default_rrd`)."""
     rrd = parser.add_mutually_exclusive_group()
-    rrd.add_argument("--rrd", type=Path, metavar="PATH",
+    rrd.add_argument("--rrd", type=rrd_file, metavar="PATH",
                      help=f"write the recording to PATH (default: DIR/{RECORDING_NAME})")
     rrd.add_argument("--no-rrd", action="store_true", help="write no recording")
 

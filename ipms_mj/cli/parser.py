@@ -27,6 +27,7 @@ from ipms_mj.cli.common import (
     positive_float,
     positive_int,
     recorded_run_args,
+    rrd_file,
     run_args,
 )
 from ipms_mj.cli.labfile import add_column_args
@@ -113,7 +114,7 @@ def batch_parser(sub: argparse._SubParsersAction) -> None:
     batch.add_argument("--resume", action="store_true",
                        help=f"finish the interrupted batch in DIR/{zarr_name}: only its "
                             "missing chunks run (same config, seed, trials, chunk, signals)")
-    batch.add_argument("--rrd", type=Path, metavar="PATH",
+    batch.add_argument("--rrd", type=rrd_file, metavar="PATH",
                        help="also write a Rerun recording of some trials to PATH")
     batch.add_argument("--rrd-trials", type=nonnegative_int, nargs="+", metavar="K",
                        help="trials to record, indices 0 .. TRIALS-1 (default: 0; needs --rrd)")

@@ -104,8 +104,8 @@ def display_frames(t: np.ndarray, display_rate_hz: float) -> np.ndarray:
       (nframe,) positions into `t`.
     """
     dt_s = t[1] - t[0] if len(t) > 1 else 1.0
-    stride = max(1, round(1.0 / (display_rate_hz * dt_s)))
-    return np.arange(0, len(t), stride)
+    stride = min(len(t), 1.0 / (display_rate_hz * dt_s))  # a rate below 1/duration: frame 0
+    return np.arange(0, len(t), max(1, round(stride)))
 
 
 def log_apparatus(
