@@ -144,6 +144,11 @@ def test_out_holding_another_run_is_refused_and_overwrite_replaces_only_run_file
             "recording.rrd); choose another directory or give --overwrite to replace them, "
             "--resume to continue") in err
     assert json.loads((out / "run.json").read_text())["run_id"] == first  # untouched
+    for refused in (["--signals", "speed"], ["--trials", "10000000"]):  # checks after --out's
+        assert cli.main([*argv, "--overwrite", *refused]) == cli.EXIT_BAD_INPUT
+        capsys.readouterr()  # was: the earlier run removed before the refusal
+        assert json.loads((out / "run.json").read_text())["run_id"] == first
+        assert (out / "recording.rrd").is_file() and (out / "trials.zarr").is_dir()
     assert cli.main([*argv, "--overwrite"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "run.json", "summary.json",
                                                      "trials.zarr"]

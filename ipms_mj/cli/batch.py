@@ -96,6 +96,7 @@ def batch(args: argparse.Namespace) -> int:
         store.check_fits(needs, out, what=f"--trials {args.trials}")
     except ValueError as err:
         raise InputError(str(err)) from None
+    run_output.clear_earlier(args)
     progress = run_progress(cfg, args, args.trials)
     spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads)
     start = time.perf_counter()

@@ -105,6 +105,7 @@ def run_compare(args: argparse.Namespace) -> int:
     _check_memory(cfg, args.trials, out)
     rrd = default_rrd(args, out)
     live = live_view(args, rrd)
+    run_output.clear_earlier(args)
     progress = ProgressBar(compare_mod.compare_units(cfg, ntrial=args.trials),
                            f"compare x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:
@@ -151,6 +152,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     points = compare_mod.sweep_points(cfg, grid, ntrial=args.trials)  # every point checked
     out = run_output.claim(args)
     _check_memory(max(points, key=lambda p: p.config.trial.nstep).config, args.trials, out)
+    run_output.clear_earlier(args)
     progress = ProgressBar(compare_mod.sweep_units(cfg, grid, ntrial=args.trials), "sweep")
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:
@@ -173,6 +175,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     compare_mod.check_config(cfg, ntrial=args.trials)
     out = run_output.claim(args)
     _check_memory(cfg, args.trials, out)
+    run_output.clear_earlier(args)
     progress = ProgressBar(compare_mod.reproduce_units(cfg, ntrial=args.trials),
                            f"reproduce x{args.trials}")
     with engine.dask_client(args.workers, args.scheduler) as client:

@@ -51,9 +51,13 @@ def previous_run_files(out: Path) -> list[Path]:
 def claim(args: argparse.Namespace) -> Path:
     """Create ``args.out`` for this run, or refuse it if it holds another run's files.
 
+    With ``--overwrite`` the earlier run's files are only listed here (in
+    ``args.earlier_files``): `clear_earlier` removes them once every check
+    has passed, so a refused command leaves the earlier run whole.
+
     Args:
-      args: the command's arguments: ``out``; ``overwrite`` (remove the earlier
-        run's files first) and ``resume`` (keep them) where the command has them.
+      args: the command's arguments: ``out``; ``overwrite`` (replace the earlier
+        run's files) and ``resume`` (keep them) where the command has them.
 
     Returns:
       The output directory, existing and writable.
@@ -75,12 +79,18 @@ def claim(args: argparse.Namespace) -> Path:
         raise InputError(f"--out {out}: holds an earlier run's files ("
                          + ", ".join(p.name for p in found)
                          + f"); choose another directory or give {hint}")
-    for path in found:
+    args.earlier_files = found
+    return out
+
+
+def clear_earlier(args: argparse.Namespace) -> None:
+    """Remove the earlier run's files that `claim` listed: the run's work starts now."""
+    for path in getattr(args, "earlier_files", ()):
         if path.is_dir() and not path.is_symlink():
             shutil.rmtree(path)
         else:
-            path.unlink()
-    return out
+            path.unlink(missing_ok=True)
+    args.earlier_files = []
 
 
 WRITE_UNITS_PER_STEP = 1.6

@@ -19,6 +19,7 @@ def simulate(args: argparse.Namespace) -> int:
     out = run_output.start(args)
     rrd = default_rrd(args, out)
     live = live_view(args, rrd)
+    run_output.clear_earlier(args)
     progress = run_output.run_progress(cfg, args, 1)
     start = time.perf_counter()
     trials = run(cfg, ntrial=1, seed=args.seed, plant=args.plant, chunk_size=1,
