@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.io
@@ -170,9 +172,9 @@ def _lab(tmp_path, **kwargs):
 def test_a_display_column_is_not_a_fifth_finger(tmp_path):
     path, t, force = _lab(tmp_path)
     _raises(r"lab.csv: 6 columns besides 'trial' and 'time_s': \['subject_pair', 'A_index_N', "
-            r"'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'\], but the config has 4 "
-            r"agents \(agents.names\); name the 4 finger columns, in the agents' order, with "
-            r"--fingers COL,COL,COL,COL", path, nagent=4)
+            r"'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'\], but without --fingers a "
+            r"lab file must have 4 \(the config's agents, agents.names\); name the finger "
+            r"columns, in the agents' order, with --fingers COL,COL,COL,COL", path, nagent=4)
     data = load_forces(path, fingers=LAB_FINGERS, nagent=4)
     assert_array_equal(data.force, force)
     assert_array_equal(data.t, t)
@@ -248,6 +250,52 @@ def test_mat_file_finger_count_and_independence(tmp_path):
     names = np.array([*FINGERS, "display"], dtype=object)
     path = _mat(tmp_path / "lab.mat", t=t, force=five, agent_names=names)
     _raises(r"lab.mat: 5 fingers in 'force': \['index', 'middle', 'ring', 'little', "
-            r"'display'\], but the config has 4 agents", path, nagent=4)
+            r"'display'\] \(read as \(ntrial, nstep, nagent\) = \(3, 40, 5\)\), but without "
+            r"--fingers a lab file must have 4 \(the config's agents", path, nagent=4)
     _raises(r"lab.mat \[force\]: column 'display' is \(nearly\) a linear combination", path)
     assert_array_equal(load_forces(path, fingers=FINGERS, nagent=4).force, force)
+
+
+def test_a_mat_of_another_layout_is_refused_stating_the_layout(tmp_path):
+    t, force = _batch(ntrial=6)  # (6, 40, 4): 6 trials, 40 samples, 4 fingers
+    path = _mat(tmp_path / "fingers_first.mat", t=t, force=force.transpose(2, 1, 0))
+    # (nagent, nstep, ntrial) = (4, 40, 6): read as 6 fingers; the 4 may be the fingers.
+    _raises(r"6 fingers in 'force': \['f0', .*'f5'\] \(read as \(ntrial, nstep, nagent\) = "
+            r"\(4, 40, 6\)\); if the 4 are the fingers, save the array as \(ntrial, nstep, "
+            r"nagent\): numpy F.transpose\(2, 1, 0\)", path, nagent=4)
+    path = _mat(tmp_path / "time_first.mat", t=t, force=force.transpose(1, 2, 0))
+    _raises(r"time_first.mat: array 'force' must have shape \(ntrial, nstep, nagent\) with "
+            r"nstep = 40, the length of 't'; got \(40, 4, 6\): its axis 0 has the 40 samples",
+            path, nagent=4)
+    path = _mat(tmp_path / "short_t.mat", t=t[:-1], force=force)
+    _raises(r"got \(6, 40, 4\): no axis has the 39 samples of 't'", path, nagent=4)
+
+
+def test_a_time_that_restarts_inside_a_trial_names_the_label(tmp_path):
+    t, force = _batch(ntrial=4)
+    # Two pairs whose trial numbers both run 1, 2: label 1 holds two trials.
+    rows = _rows(t, force, ["1", "2", "1", "2"])
+    path = _write(tmp_path / "pairs.csv", ["trial", "time", *FINGERS], rows)
+    _raises(r"pairs.csv: column 'time' of trial 1 goes back from 0.39 s to 0 s at line 82: "
+            r"the label seems to hold 2 trials \(of several subject pairs\?\); give each "
+            r"trial its own label", path)
+
+
+def test_blank_lines_at_the_end_give_no_warning(tmp_path):
+    t, force = _batch()
+    path = _write(tmp_path / "blank.csv", ["trial", "time", *FINGERS],
+                  _rows(t, force, ["0", "1", "2"]))
+    path.write_text(path.read_text() + "\n\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's loadtxt warns on blank lines
+        assert_array_equal(load_forces(path).force, force)
+
+
+def test_integer_labels_beyond_float64_exactness_are_refused(tmp_path):
+    t, force = _batch(ntrial=2)
+    rows = _rows(t, force, ["100000000000000000000", "100000000000000000001"])
+    path = _write(tmp_path / "big.csv", ["trial", "time", *FINGERS], rows)
+    # Both read as the float 1e20: they would be one trial.
+    _raises(r"big.csv: column 'trial' must hold integers within \+-9007199254740992 "
+            r"\(2\*\*53, exact as numbers\), got 100000000000000000000 at line 2; write such "
+            r"labels as text", path)

@@ -15,6 +15,7 @@ so they may hold anything); without it their number must be ``nagent``.
 from __future__ import annotations
 
 import csv
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -31,6 +32,8 @@ TRIAL_SPELLINGS = (TRIAL_COLUMN, "trial_index", "trial_id", "trial_no", "trial_n
 """Header cells taken for the trial column when no ``--trial-column`` names it; any case."""
 SEPARATORS = (",", ";", "\t")
 """Candidate separators, in order of preference when the header has equal counts."""
+LARGEST_LABEL = 2**53
+"""Largest integer trial label (in magnitude): float64 holds every integer up to it exactly."""
 ENCODING = "utf-8-sig"
 """Text encoding of a CSV (a byte-order mark, as spreadsheets write, is skipped)."""
 
@@ -77,11 +80,13 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None,
                                     fingers=fingers, nagent=nagent)
     numeric = [header.index(time_col), *columns]
     try:
-        data = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=2, dtype=np.float64,
-                          usecols=numeric, quotechar='"', encoding=ENCODING)
-        labels = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=1, dtype=str,
-                            usecols=header.index(trial_col), quotechar='"',
-                            encoding=ENCODING)
+        with warnings.catch_warnings():  # numpy's note on blank lines (skipped): not the user's
+            warnings.simplefilter("ignore", UserWarning)
+            data = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=2, dtype=np.float64,
+                              usecols=numeric, quotechar='"', encoding=ENCODING)
+            labels = np.loadtxt(path, delimiter=sep, skiprows=1, ndmin=1, dtype=str,
+                                usecols=header.index(trial_col), quotechar='"',
+                                encoding=ENCODING)
     except ValueError as err:
         where = _first_bad_cell(path, sep, header, numeric, fingers is not None)
         raise AnalysisError(f"{path}: {where or err}") from err
@@ -94,6 +99,8 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None,
                             f"{data[row, col]} at line {row + 2}")
     ids, labels_out, trial = _trial_numbers(path, trial_col, np.char.strip(labels))
     order = np.argsort(trial, kind="stable")  # group the trials, keep each one's row order
+    _check_no_restart(path, time_col, data[order, 0], trial[order], order=order, ids=ids,
+                      labels=labels_out)
     counts = np.bincount(trial)
     if (counts != counts[0]).any():
         k = int(np.flatnonzero(counts != counts[0])[0])
@@ -117,6 +124,33 @@ def read_csv(path: Path, *, signal: str, fingers: Sequence[str] | None,
             "agent_names": tuple(names), "trial_ids": ids, "trial_labels": labels_out,
             "time_column": time_col, "trial_column": trial_col,
             "source": str(path) if signal == "force" else f"{path} [{signal}]"}
+
+
+def _check_no_restart(path: Path, column: str, times: np.ndarray, trial: np.ndarray, *,
+                      order: np.ndarray, ids: tuple[int, ...],
+                      labels: tuple[str, ...] | None) -> None:
+    """Raise if a trial's times (grouped by trial, in file order) go back: a label of two trials.
+
+    Args:
+      path: the file, for the message.
+      column: its time column, for the message.
+      times: each row's time, s, grouped by trial.
+      trial: each row's trial number, grouped likewise.
+      order: each grouped row's row in the file (0: the first data line).
+      ids: the trials' ids, for the message.
+      labels: their text labels (or None), for the message.
+    """
+    back = np.flatnonzero((np.diff(times) < 0) & (trial[1:] == trial[:-1]))
+    if not len(back):
+        return
+    j = int(back[0])
+    k = int(trial[j])
+    runs = 1 + int(np.count_nonzero(trial[back] == k))
+    raise AnalysisError(
+        f"{path}: column {column!r} of trial {_name(ids, labels, k)} goes back from "
+        f"{times[j]:.9g} s to {times[j + 1]:.9g} s at line {int(order[j + 1]) + 2}: the label "
+        f"seems to hold {runs} trials (of several subject pairs?); give each trial its own "
+        "label (e.g. join the pair and the trial, 'P01-1'), or keep one pair's rows per file")
 
 
 def _find_column(path: Path, header: list[str], given: str | None,
@@ -172,8 +206,32 @@ def _force_columns(path: Path, header: list[str], layout: tuple[str, str], *, si
     return [available[n] for n in names], names
 
 
+class FingerCountError(AnalysisError):
+    """A lab file whose fingers, named without ``fingers``, are not the config's count.
+
+    Attributes:
+      found: the names of the fingers the file offers.
+      nagent: the count they must have.
+      what: how the message calls them ("columns besides 'trial' and 'time'").
+      layout: a note on how the fingers were read (a .mat's axes), or "".
+    """
+
+    def __init__(self, path: Path | str, found: Sequence[str], nagent: int, *, what: str,
+                 layout: str = ""):
+        self.path, self.found, self.nagent, self.what = str(path), list(found), nagent, what
+        self.layout = layout
+        super().__init__(f"{self.head()}; name the finger columns, in the agents' order, "
+                         f"with --fingers {','.join(['COL'] * nagent)}")
+
+    def head(self) -> str:
+        """The message without its remedy: what was found and what is needed."""
+        return (f"{self.path}: {len(self.found)} {self.what}: {self.found}{self.layout}, but "
+                f"without --fingers a lab file must have {self.nagent} (the config's agents, "
+                "agents.names)")
+
+
 def check_count(path: Path | str, found: Sequence[str], nagent: int | None, *,
-                what: str) -> None:
+                what: str, layout: str = "") -> None:
     """Raise unless the `found` fingers (named without ``--fingers``) number `nagent`.
 
     Args:
@@ -181,12 +239,13 @@ def check_count(path: Path | str, found: Sequence[str], nagent: int | None, *,
       found: the names of the fingers the file offers.
       nagent: the config's number of agents (``agents.names``); None: any number.
       what: how the message calls `found` ("columns besides 'trial' and 'time'").
+      layout: a note on how the fingers were read, for the message.
+
+    Raises:
+      FingerCountError: if they are not `nagent`.
     """
     if nagent is not None and len(found) != nagent:
-        raise AnalysisError(f"{path}: {len(found)} {what}: {list(found)}, but the config has "
-                            f"{nagent} agents (agents.names); name the {nagent} finger "
-                            f"columns, in the agents' order, with --fingers "
-                            + ",".join(["COL"] * nagent))
+        raise FingerCountError(path, found, nagent, what=what, layout=layout)
 
 
 def check_fingers(path: Path | str, chosen: Sequence[str], available: Sequence[str]) -> None:
@@ -217,6 +276,11 @@ def _trial_numbers(path: Path, column: str, labels: np.ndarray) -> tuple:
         row = int(np.flatnonzero(numbers != np.round(numbers))[0])
         raise AnalysisError(f"{path}: column {column!r} must hold integers, got {numbers[row]} "
                             f"at line {row + 2} (or text labels such as 'S1T0')")
+    if (np.abs(numbers) > LARGEST_LABEL).any():
+        row = int(np.flatnonzero(np.abs(numbers) > LARGEST_LABEL)[0])
+        raise AnalysisError(f"{path}: column {column!r} must hold integers within "
+                            f"+-{LARGEST_LABEL} (2**53, exact as numbers), got {labels[row]} at "
+                            f"line {row + 2}; write such labels as text (e.g. 'T{labels[row]}')")
     ids, inverse = np.unique(numbers, return_inverse=True)
     return tuple(int(i) for i in ids), None, inverse
 

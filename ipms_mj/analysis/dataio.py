@@ -11,8 +11,9 @@ Accepted files (docs/lab-data.md section 1):
   in N (``agent_names``, ``target_force_n``, ``trial_index``, ``failed`` optional).
 - a ``.mat`` file (MATLAB v4 to v7, read by `scipy.io.loadmat`) with the same
   variables as a plain NPZ; ``agent_names`` a cell array of char vectors or a
-  char matrix. MATLAB's v7.3 files (HDF5) are refused with a line saying how
-  to save them.
+  char matrix, as is an optional ``trial_labels`` (text trial labels, one per
+  trial, as ``ipms-mj export`` writes them). MATLAB's v7.3 files (HDF5) are
+  refused with a line saying how to save them.
 - CSV in long form (`ipms_mj.analysis.csvdata`): columns ``trial`` (integer or
   text labels), ``time`` (s) and one per finger (N); comma, semicolon or tab.
 
@@ -62,7 +63,7 @@ class ForceData:
       source: where the data came from, for messages.
       excluded: why trials of the file were left out (a failed simulation).
       trial_labels: the text label of each trial of a CSV with text labels
-        ("S1T0"), else None (the ids are the labels).
+        ("S1T0") or of a .mat's ``trial_labels``, else None (the ids are the labels).
       time_column: the CSV column the times came from (None: not a CSV).
       trial_column: the CSV column the trial labels came from (None: not a CSV).
     """
@@ -146,7 +147,8 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     elif suffix == ".mat":
         data = _from_arrays(path, signal, _read_mat(path, signal))
         if fingers is None:
-            check_count(path, data.agent_names, nagent, what=f"fingers in {signal!r}")
+            check_count(path, data.agent_names, nagent, what=f"fingers in {signal!r}",
+                        layout=_layout_note(data.force.shape, nagent))
         data = select_fingers(data, fingers, path=path)
     else:
         raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected "
@@ -179,6 +181,31 @@ def select_fingers(data: ForceData, fingers: Sequence[str] | None, *, path: Path
                                agent_names=tuple(fingers))
 
 
+def _layout_note(shape: tuple[int, int, int], nagent: int | None) -> str:
+    """How a .mat's (ntrial, nstep, nagent) array was read; the transposition it may need."""
+    note = f" (read as (ntrial, nstep, nagent) = {shape})"
+    if shape[0] == nagent:
+        note += (f"; if the {shape[0]} are the fingers, save the array as (ntrial, nstep, "
+                 "nagent): numpy F.transpose(2, 1, 0), MATLAB permute(F, [3 2 1])")
+    return note
+
+
+def _check_layout(path: Path, signal: str, shape: tuple[int, ...], nstep: int) -> None:
+    """Raise unless axis 1 of the signal's `shape` holds the `nstep` samples of ``t``.
+
+    Raises:
+      AnalysisError: stating the layout (ntrial, nstep, nagent), the shape got and,
+        when another axis has ``t``'s length, that axis.
+    """
+    if shape[1] == nstep:
+        return
+    axes = [a for a in (0, 2) if shape[a] == nstep]
+    why = (f"its axis {axes[0]} has the {nstep} samples of 't'" if axes
+           else f"no axis has the {nstep} samples of 't'")
+    raise AnalysisError(f"{path}: array {signal!r} must have shape (ntrial, nstep, nagent) "
+                        f"with nstep = {nstep}, the length of 't'; got {shape}: {why}")
+
+
 def _read_npz(path: Path, signal: str) -> dict[str, np.ndarray]:
     """``t``, the signal and the `OPTIONAL_ARRAYS` present in an NPZ."""
     try:
@@ -208,8 +235,9 @@ def _read_mat(path: Path, signal: str) -> dict[str, np.ndarray]:
     if missing:
         raise AnalysisError(f"{path}: missing variables {missing}; it has {names}")
     arrays = {"t": _vector(path, "t", mat["t"]), signal: mat[signal]}
-    if "agent_names" in mat:
-        arrays["agent_names"] = np.array(_strings(path, mat["agent_names"]))
+    for name in ("agent_names", "trial_labels"):
+        if name in mat:
+            arrays[name] = np.array(_strings(path, name, mat[name]))
     for name in ("target_force_n", "trial_index", "failed"):
         if name in mat:
             arrays[name] = _vector(path, name, mat[name])
@@ -230,7 +258,7 @@ def _vector(path: Path, name: str, value: np.ndarray) -> np.ndarray:
     return value.reshape(-1)
 
 
-def _strings(path: Path, value: np.ndarray) -> list[str]:
+def _strings(path: Path, name: str, value: np.ndarray) -> list[str]:
     """Names from a cell array of char vectors or a char matrix (rows padded with blanks)."""
     value = np.asarray(value)
     if value.dtype.kind == "U":
@@ -238,7 +266,7 @@ def _strings(path: Path, value: np.ndarray) -> list[str]:
     if value.dtype == object and all(np.asarray(c).dtype.kind == "U" and np.asarray(c).size == 1
                                      for c in value.reshape(-1)):
         return [str(np.asarray(c).reshape(-1)[0]) for c in value.reshape(-1)]
-    raise AnalysisError(f"{path}: variable 'agent_names' must be a cell array of char vectors "
+    raise AnalysisError(f"{path}: variable {name!r} must be a cell array of char vectors "
                         f"or a char matrix, got {value.dtype} of shape {value.shape}")
 
 
@@ -248,8 +276,9 @@ def _from_arrays(path: Path, signal: str, arrays: dict[str, np.ndarray]) -> Forc
     if force.ndim != 3:
         raise AnalysisError(f"{path}: array {signal!r} must have shape (ntrial, nstep, "
                             f"nagent), got {force.shape}")
+    _check_layout(path, signal, force.shape, np.size(arrays["t"]))
     ntrial, _, nagent = force.shape
-    for name in ("trial_index", "failed"):
+    for name in ("trial_index", "failed", "trial_labels"):
         if name in arrays and np.shape(arrays[name]) != (ntrial,):
             raise AnalysisError(f"{path}: array {name!r} must have shape ({ntrial},) like the "
                                 f"trials of {signal!r}, got {np.shape(arrays[name])}")
@@ -261,9 +290,12 @@ def _from_arrays(path: Path, signal: str, arrays: dict[str, np.ndarray]) -> Forc
         raise AnalysisError(f"{path}: every trial failed in simulation (array 'failed')")
     names = arrays.get("agent_names", np.array([f"f{i}" for i in range(nagent)]))
     target = arrays.get("target_force_n")
+    labels = arrays.get("trial_labels")
     return ForceData(t=np.asarray(arrays["t"], dtype=np.float64),
                      force=np.asarray(force[~failed], dtype=np.float64),
                      agent_names=tuple(str(n) for n in names),
                      trial_ids=tuple(i for i, bad in zip(ids, failed, strict=True) if not bad),
                      target_force_n=None if target is None else float(target),
-                     source=f"{path} [{signal}]", excluded=excluded)
+                     source=f"{path} [{signal}]", excluded=excluded,
+                     trial_labels=None if labels is None
+                     else tuple(str(n) for n, bad in zip(labels, failed, strict=True) if not bad))
