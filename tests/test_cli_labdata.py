@@ -103,6 +103,57 @@ def test_step_time_moves_the_step_to_zero(capsys, tmp_path, batch):
     assert read["step_time_s"] == 2.0
 
 
+def test_a_record_not_starting_at_zero_is_noted(capsys, tmp_path, batch):
+    path = _shifted_npz(tmp_path / "late.npz", batch, 1.0)  # the record runs 1-4 s
+    code, _, err = run(capsys, "analyze", path, *WINDOWS[:3], "--window-transient", "1", "2")
+    assert code == 0 and ("ipms-mj analyze: note: the record starts at t = 1 s; the analyses "
+                          "take the target's step at t = 0 s (the windows count from it): if "
+                          "the step is elsewhere, give its time in the record with "
+                          "--step-time S\n") in err, err
+    code, _, err = run(capsys, "analyze", path, *WINDOWS, "--step-time", "1")
+    assert code == 0 and "record starts" not in err, err
+
+
+def test_a_three_finger_csv_is_told_what_each_command_can_do(capsys, tmp_path, batch):
+    path = tmp_path / "three.csv"
+    rows = [f"{k},{t!r},{','.join(repr(float(f)) for f in batch.force[k, j, :3])}"
+            for k in range(batch.ntrial) for j, t in enumerate(batch.t.tolist())]
+    path.write_text("\n".join(["trial,time,a,b,c", *rows]) + "\n")
+    found = (f"{path}: 3 columns besides 'trial' and 'time': ['a', 'b', 'c'], but without "
+             "--fingers a lab file must have 4 (the config's agents, agents.names); choose the "
+             "finger columns, in order, with --fingers COL,COL,... ")
+    for command, count in (("analyze", "(2 or more)"),
+                           ("export", "(any number: export reads no config)")):
+        code, _, err = run(capsys, command, path, *(WINDOWS if command == "analyze" else
+                                                    ["--to", "mat"]))
+        assert code == cli.EXIT_BAD_INPUT and f"{found}{count}" in err, err
+    assert run(capsys, "analyze", path, *WINDOWS, "--fingers", "a,b,c")[0] == 0  # as it says
+
+
+def test_export_keeps_text_labels_and_analyze_reads_them_back(capsys, tmp_path, batch):
+    labels = [f"S1T{k + 1}" for k in range(batch.ntrial)]
+    path = write_lab_csv(tmp_path / "text.csv", batch.t, batch.force, labels=labels)
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    code, _, err = run(capsys, "export", path, "--to", "mat", *fingers)
+    assert code == 0 and (f"ipms-mj export: note: {path} has text trial labels: trial_index "
+                          "is 0-5 in order of first appearance, the labels are in "
+                          "trial_labels") in err, err
+    mat = tmp_path / "text.mat"
+    assert [str(c[0]) for c in scipy.io.loadmat(mat)["trial_labels"].ravel()] == labels
+    csv_back = tmp_path / "back.csv"
+    assert run(capsys, "export", path, "--to", "csv", *fingers, "--out", csv_back)[0] == 0
+    assert csv_back.read_text().splitlines()[1].startswith("S1T1,0,")
+    expected = library(batch.t, batch.force, LAB_FINGERS, list(range(batch.ntrial)))
+    for back in (mat, csv_back):
+        summary, read = analyze_json(capsys, tmp_path, back)
+        assert read["trial_labels"] == labels and summary == expected, back
+    big = write_lab_csv(tmp_path / "big.csv", batch.t, batch.force,
+                        labels=[10**20 + k for k in range(batch.ntrial)])
+    code, _, err = run(capsys, "export", big, "--to", "mat", *fingers)  # was: OverflowError
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert "column 'trial' must hold integers within +-9007199254740992" in err
+
+
 def test_text_labels_semicolons_and_extra_columns(capsys, tmp_path, batch_dir, batch):
     path = tmp_path / "lab.csv"
     lines = ["session;trial;time;" + ";".join(batch.agent_names)]
@@ -127,9 +178,9 @@ def test_a_lab_csv_with_a_display_column_is_refused_until_fingers_name_them(
     code, out, err = run(capsys, "analyze", path, *WINDOWS)  # was: display_N a fifth finger
     assert code == cli.EXIT_BAD_INPUT and out == "" and len(err.strip().splitlines()) == 1
     assert (f"error: {path}: 6 columns besides 'trial' and 'time_s': ['subject_pair', "
-            "'A_index_N', 'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'], but the config "
-            "has 4 agents (agents.names); name the 4 finger columns, in the agents' order, with "
-            "--fingers COL,COL,COL,COL") in err
+            "'A_index_N', 'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N'], but without "
+            "--fingers a lab file must have 4 (the config's agents, agents.names); choose the "
+            "finger columns, in order, with --fingers COL,COL,... (2 or more)") in err
     fingers = ",".join(LAB_FINGERS)
     code, _, err = run(capsys, "analyze", path, *WINDOWS, "--fingers", f"{fingers},display_N")
     assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
@@ -270,7 +321,8 @@ def test_export_leaves_failed_trials_out_of_the_csv_and_marks_them_in_the_mat(
 def test_export_converts_a_lab_csv_with_its_column_flags(capsys, tmp_path, batch):
     path = write_lab_csv(tmp_path / "lab.csv", batch.t, batch.force)
     code, _, err = run(capsys, "export", path, "--to", "mat")  # display_N: five columns
-    assert code == cli.EXIT_BAD_INPUT and "--fingers COL,COL,COL,COL" in err
+    assert code == cli.EXIT_BAD_INPUT and "with --fingers COL,COL,... (any number: export " \
+        "reads no config)" in err
     assert not (tmp_path / "lab.mat").exists()
     fingers = ["--fingers", ",".join(LAB_FINGERS)]
     code, out, err = run(capsys, "export", path, "--to", "mat", *fingers)

@@ -30,10 +30,18 @@ def files(tmp_path_factory):
     numbers = root / "numbers.csv"  # time named 'time', no text: old fit's IndexError
     numbers.write_text("\n".join(line.split(";", 1)[1] for line in lab.read_text()
                                  .replace(";time_s;", ";time;").splitlines()) + "\n")
+    text = write_lab_csv(root / "text.csv", trials.t, trials.force,
+                         labels=[f"S1T{k}" for k in range(1, 5)])
+    late = write_lab_csv(root / "late.csv", trials.t + 1.0, trials.force)  # a lab's clock
+    three = root / "three.csv"
+    three.write_text("\n".join(["trial,time,a,b,c", *(
+        f"{k},{t!r},{','.join(map(repr, row[:3]))}" for k in range(4)
+        for t, row in zip(trials.t.tolist(), trials.force[k].tolist(), strict=True))]) + "\n")
     npz = root / "lab.npz"
     np.savez(npz, t=trials.t, force=trials.force, trial_index=np.arange(1, 5),
              agent_names=np.array(LAB_FINGERS))
-    return {"lab": lab, "numbers": numbers, "npz": npz}
+    return {"lab": lab, "numbers": numbers, "npz": npz, "text": text, "late": late,
+            "three": three}
 
 
 def run(capsys, *argv) -> tuple[int, str, str]:
@@ -50,7 +58,9 @@ def test_a_display_column_is_one_line_exit_2(capsys, files, command, name):
     columns = "'A_index_N', 'A_middle_N', 'B_index_N', 'B_middle_N', 'display_N']"
     assert (f"{files[name]}: {6 if name == 'lab' else 5} columns besides 'trial' and "
             f"{'time_s' if name == 'lab' else 'time'!r}: [") in err and columns in err
-    assert "name the 4 finger columns, in the agents' order, with --fingers" in err
+    assert (f"; choose 4 of them, in the agents' order, with --fingers COL,COL,COL,COL, or "
+            f"give the model {6 if name == 'lab' else 5} agents with --set agents.names=[...]"
+            ) in err
 
 
 def test_fingers_of_another_count_than_the_config_one_line_exit_2(capsys, files):
@@ -77,6 +87,62 @@ def test_with_fingers_fit_trial_fits_the_csv(capsys, tmp_path, files):
     # fit-trial reads the file as fit does (cli/labfile.py): one run shows the flags work.
     code, _, err = run(capsys, "fit-trial", files["lab"], "--fingers", ",".join(LAB_FINGERS),
                        *FIT_TRIAL[1:], "--json", tmp_path / "t.json")
-    assert code == 0 and "note: reading time from column 'time_s'" in err, err
+    assert code == 0 and "ipms-mj fit-trial: note: reading time from column 'time_s'" in err
     result = json.loads((tmp_path / "t.json").read_text())
     assert result["trial"] == 2 and len(result["table1"]["fingers"]) == 4
+    assert result["trial_label"] is None
+
+
+def test_fit_trial_takes_a_text_label_as_analyze_names_it(capsys, tmp_path, files):
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    results = {}
+    for name, label in (("lab", "2"), ("text", "S1T2")):  # the same trial, the file's 2nd
+        out = tmp_path / f"{name}.json"
+        code, text, err = run(capsys, "fit-trial", files[name], *fingers, *FIT_TRIAL[1:2],
+                              label, *FIT_TRIAL[3:], "--json", out)
+        assert code == 0, err
+        results[name] = json.loads(out.read_text())
+    assert text.startswith(f"trial 'S1T2' of {files['text']}: ")
+    assert (results["text"]["trial"], results["text"]["trial_label"]) == (1, "S1T2")
+    assert results["text"]["params"] == results["lab"]["params"]  # same numbers, same fit
+    code, _, err = run(capsys, "fit-trial", files["text"], *fingers, *FIT_TRIAL[1:])
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert (f"--trial: must be one of the trials of {files['text']} (S1T1, S1T2, S1T3, S1T4), "
+            "got 2") in err
+
+
+@pytest.mark.parametrize("command", [FIT, FIT_TRIAL], ids=["fit", "fit-trial"])
+def test_a_record_not_starting_at_zero_names_the_column_and_step_time(capsys, files, command):
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    code, out, err = run(capsys, *command[:1], files["late"], *fingers, *command[1:])
+    assert code == cli.EXIT_BAD_INPUT and out == "" and len(err.strip().splitlines()) == 1
+    assert (f"{files['late']}: column 'time_s' starts at 1 s, but the fit takes the target's "
+            "step at t = 0 s; give the step's time in the record with --step-time S (the "
+            "samples before it are left out)") in err
+    code, _, err = run(capsys, *command[:1], files["late"], *fingers, *command[1:],
+                       "--step-time", "1.02")
+    assert code == cli.EXIT_BAD_INPUT and "--step-time 1.02: must be the time of a sample" in err
+
+
+def test_step_time_fits_the_record_from_the_step(capsys, tmp_path, files):
+    fingers = ["--fingers", ",".join(LAB_FINGERS)]
+    results = {}
+    for name, extra in (("lab", []), ("late", ["--step-time", "1"])):
+        out = tmp_path / f"{name}.json"
+        code, _, err = run(capsys, "fit", files[name], *fingers, *extra, *FIT[1:], "--json", out)
+        assert code == 0, err
+        results[name] = json.loads(out.read_text())["params"]["task.zeta"]
+    # The times differ by rounding ((t + 1) - 1, ~1e-15 s): the two solves take the same
+    # path and stop within their tolerance (study.TOLERANCE, 1e-5 relative) of each other
+    # (measured: 2e-9). A step one sample (40 ms) off would move zeta by percents.
+    assert results["late"]["value"] == pytest.approx(results["lab"]["value"], rel=1e-5)
+
+
+@pytest.mark.parametrize("command", [FIT, FIT_TRIAL], ids=["fit", "fit-trial"])
+def test_a_file_of_fewer_fingers_than_agents_says_to_set_the_agents(capsys, files, command):
+    code, _, err = run(capsys, *command[:1], files["three"], *command[1:])
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert (f"{files['three']}: 3 columns besides 'trial' and 'time': ['a', 'b', 'c'], but "
+            "without --fingers a lab file must have 4 (the config's agents, agents.names); "
+            "the fit's model has one agent per finger: give the model 3 agents with --set "
+            "agents.names=[...]") in err

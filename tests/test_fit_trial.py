@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 
 from ipms_mj import cli
+from ipms_mj.cli.fit import format_trial
+from ipms_mj.config import Config
+from ipms_mj.fit.replicate import TrialFit, to_bounds
 
 PLANTED = {"task.zeta": 0.6, "task.omega_n_rad_s": 6.0, "consensus.eta": 4.0}
 SHARES = [0.40, 0.15, 0.12, 0.33]
@@ -83,3 +86,31 @@ def test_constant_trial_one_line_exit_2(tmp_path, capsys):
     np.savez(path, t=t, force=np.full((1, 1201, 4), 5.0))
     code, _, err = run(capsys, path, "--trial", 0, "--set", *MODEL)
     assert code == 2 and "constant" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_share_at_a_bound_gets_no_se_and_is_not_identified():
+    # A fit pushed shares.fixed[0] to 6.6e-19 (planted 0.152) and called it identified
+    # with SE 5.1e-19: the softmax reaches 0 only at a logit of -inf.
+    shares = to_bounds(np.array([6.6e-19, 0.3, 0.2, 0.5 - 6.6e-19]))
+    assert shares[0] == 0.0 and shares.sum() == pytest.approx(1.0, abs=1e-15)
+    assert to_bounds(np.array([1 - 1e-9, 1e-9]))[0] == 1.0  # the other bound
+    names = ("task.zeta", "task.omega_n_rad_s", "consensus.eta",
+             *(f"shares.fixed[{i}]" for i in range(4)))
+    values = np.array([0.6, 6.0, 4.0, *shares])
+    fit = TrialFit(names=names, values=values, se=np.full(7, 5.1e-19),
+                   se_white=np.full(7, 1e-19), cov=np.eye(7), noise_ratio=1.0,
+                   residual_rms_n=0.1, t=np.zeros(2), data=np.zeros((2, 4)),
+                   mean=np.zeros((2, 4)), sims=np.zeros((1, 2, 4)), table1={}, config=Config(),
+                   nfev=1)
+    out = fit.to_dict()
+    assert out["params"]["shares.fixed[0]"] == {"value": 0.0, "se": None, "se_white": None,
+                                                "identified": False, "at_bound": True}
+    assert out["params"]["shares.fixed[1]"]["identified"] is True  # SE far below 0.3
+    assert not out["params"]["shares.fixed[1]"]["at_bound"]
+    table = format_trial({**out, "trial": 0, "source": "x", "window_s": [0, 1],
+                          "table1": {"per_repeat": 5, "repeats": 2, "team": {"mean": 0, "se": 0},
+                                     "fingers": []},
+                          "published_table1": {"team": {"mean": 0, "se": 0}, "fingers": []}},
+                         names[3:])
+    assert "shares.fixed[0]                 0        n/a          n/a  NO: at the bound 0 " \
+        "(no SE)" in table, table

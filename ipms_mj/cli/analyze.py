@@ -144,6 +144,10 @@ def analyze(args: argparse.Namespace) -> int:
     _check_filter(data.t, args.filter_hz)
     if jacobian is not None:
         _check_jacobian(jacobian, args.jacobian, data.agent_names)
+    if args.step_time is None and data.t[0] != 0:
+        _note(f"the record starts at t = {data.t[0]:g} s; the analyses take the target's step "
+              "at t = 0 s (the windows count from it): if the step is elsewhere, give its "
+              "time in the record with --step-time S")
     if data.trial_labels is not None:
         print(f"ipms-mj analyze: note: {args.path} has text trial labels: trials "
               f"0-{len(data.trial_labels) - 1} are {', '.join(_abbreviated(data.trial_labels))} "

@@ -63,12 +63,19 @@ def _export_lab_file(args: argparse.Namespace) -> int:
         raise InputError(f"--signals {args.signals}: a lab file holds the force only")
     data = labfile.load(args, nagent=LAB_AGENTS,
                         say=lambda text: print(f"ipms-mj export: note: {text}", file=sys.stderr))
+    labels = data.trial_labels
     if args.to == "csv":
-        _write_long_csv(out, data.t, data.trial_ids, list(data.agent_names), [data.force])
+        _write_long_csv(out, data.t, data.trial_ids if labels is None else labels,
+                        list(data.agent_names), [data.force])
     else:
         arrays = {"t": data.t, "force": data.force,
                   "trial_index": np.asarray(data.trial_ids, dtype=np.int64),
                   "agent_names": np.array(list(data.agent_names), dtype=object)}
+        if labels is not None:
+            arrays["trial_labels"] = np.array(list(labels), dtype=object)
+            print(f"ipms-mj export: note: {source} has text trial labels: trial_index is "
+                  f"0-{len(labels) - 1} in order of first appearance, the labels are in "
+                  "trial_labels", file=sys.stderr)
         if data.target_force_n is not None:
             arrays["target_force_n"] = np.float64(data.target_force_n)
         with atomic_open(out, "wb") as handle:
@@ -102,7 +109,7 @@ def _write_long_csv(path: Path, t: np.ndarray, trial_ids, header: list[str],
     Args:
       path: the CSV file, written atomically.
       t: (nstep,) times, s.
-      trial_ids: ntrial integer trial labels.
+      trial_ids: ntrial trial labels, integers or text.
       header: the names of the columns of `arrays`, in order.
       arrays: (ntrial, nstep, k) arrays whose columns, side by side, are `header`.
     """
@@ -110,7 +117,15 @@ def _write_long_csv(path: Path, t: np.ndarray, trial_ids, header: list[str],
         handle.write(",".join(["trial", "time", *header]) + "\n")
         for row, trial in enumerate(trial_ids):
             block = np.column_stack([t, *(a[row] for a in arrays)])
-            np.savetxt(handle, block, fmt=f"{int(trial)}" + f",{CSV_FLOAT}" * block.shape[1])
+            np.savetxt(handle, block, fmt=_label_cell(trial) + f",{CSV_FLOAT}" * block.shape[1])
+
+
+def _label_cell(label: int | str) -> str:
+    """A trial label as a CSV cell in a `np.savetxt` format: quoted if it holds a comma or quote."""
+    text = str(label)
+    if any(c in text for c in ',"\n'):
+        text = '"' + text.replace('"', '""') + '"'
+    return text.replace("%", "%%")
 
 
 def write_mat(path: Path, trials: Trials, signals: list[str] | None) -> None:

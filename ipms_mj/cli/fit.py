@@ -9,7 +9,7 @@ from pathlib import Path
 from ipms_mj.atomic import write_json, write_text
 from ipms_mj.cli.analyze import _check_json_out
 from ipms_mj.cli.common import InputError, ProgressBar, resolve_config
-from ipms_mj.cli.labfile import check_agents, load
+from ipms_mj.cli.labfile import at_step, check_agents, load
 from ipms_mj.compare.published import published
 from ipms_mj.fit import params as params_mod
 
@@ -19,8 +19,30 @@ def _check_out(path: Path | None, flag: str) -> None:
         raise InputError(f"{flag} {path}: directory {path.parent} does not exist")
 
 
-def _say(line: str) -> None:
-    print(f"ipms-mj fit: {line}", file=sys.stderr, flush=True)
+def _sayer(command: str):
+    """A function printing a line on stderr after ``ipms-mj COMMAND:``."""
+    def say(line: str) -> None:
+        print(f"ipms-mj {command}: {line}", file=sys.stderr, flush=True)
+    return say
+
+
+def _trial_row(data, label: str, path: Path) -> int:
+    """The row of the trial `label` names: a text label by its text, an integer id by its number.
+
+    Raises:
+      InputError: listing the file's first labels, if none is `label`.
+    """
+    names = data.trial_labels if data.trial_labels is not None else data.trial_ids
+    for row, name in enumerate(names):
+        if label.strip() == str(name):
+            return row
+    if data.trial_labels is None:
+        try:
+            return data.trial_ids.index(int(label))
+        except ValueError:
+            pass
+    shown = ", ".join(map(str, names[:10])) + (" ..." if len(names) > 10 else "")
+    raise InputError(f"--trial: must be one of the trials of {path} ({shown}), got {label}")
 
 
 def run_fit_trial(args: argparse.Namespace) -> int:
@@ -34,20 +56,19 @@ def run_fit_trial(args: argparse.Namespace) -> int:
         raise InputError(f"--repeats: must be an integer >= 2 (a standard error), got "
                          f"{args.repeats}")
     base = resolve_config(args)
-    data = load(args, nagent=base.nagent, say=lambda line: _say(f"note: {line}"))
+    say, notes = _sayer("fit-trial"), []
+    data = at_step(load(args, nagent=base.nagent, say=notes.append), args.step_time)
     check_agents(data, base.nagent)
-    if args.trial not in data.trial_ids:
-        shown = ", ".join(map(str, data.trial_ids[:10])) + (" ..." if len(data.trial_ids) > 10
-                                                            else "")
-        raise InputError(f"--trial: must be one of the trials of {args.path} ({shown}), got "
-                         f"{args.trial}")
-    row = data.trial_ids.index(args.trial)
+    row = _trial_row(data, args.trial, args.path)
+    for note in notes:  # after the checks: bad input is one line
+        say(f"note: {note}")
+    label = None if data.trial_labels is None else data.trial_labels[row]
     fit = fit_trial(data.t, data.force[row], base, target_force_n=data.target_force_n,
                     window_s=None if args.window is None else tuple(args.window),
                     filter_hz=args.filter_hz, repeats=args.repeats,
-                    per_repeat=args.per_repeat, seed=args.seed, progress=_say)
-    out = {**fit.to_dict(), "trial": args.trial, "source": str(args.path),
-           "published_table1": published()["table1"]}
+                    per_repeat=args.per_repeat, seed=args.seed, progress=say)
+    out = {**fit.to_dict(), "trial": data.trial_ids[row], "trial_label": label,
+           "source": str(args.path), "published_table1": published()["table1"]}
     if args.json is not None:
         write_json(args.json, out)
     if args.config_out is not None:
@@ -56,7 +77,8 @@ def run_fit_trial(args: argparse.Namespace) -> int:
         from ipms_mj.fit.figures import plot_trial_fit  # noqa: PLC0415 (matplotlib is slow)
 
         plot_trial_fit(args.png, fit, names=data.agent_names,
-                       title=f"{args.path.name}, trial {args.trial}: fit and simulations")
+                       title=f"{args.path.name}, trial {_trial_name(out)}: fit and "
+                             "simulations")
     print(format_trial(out, data.agent_names))
     for flag, path in (("json", args.json), ("config", args.config_out), ("png", args.png)):
         if path is not None:
@@ -64,12 +86,22 @@ def run_fit_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _trial_name(out: dict) -> str:
+    """How the report calls the fitted trial: its text label (quoted) or its integer id."""
+    label = out.get("trial_label")
+    return str(out["trial"]) if label is None else repr(label)
+
+
 def format_trial(out: dict, names: tuple[str, ...]) -> str:
     """The text report of ``fit-trial``: parameters, then Table I beside the paper's."""
-    lines = [f"trial {out['trial']} of {out['source']}: window {out['window_s'][0]:g}-"
+    lines = [f"trial {_trial_name(out)} of {out['source']}: window {out['window_s'][0]:g}-"
              f"{out['window_s'][1]:g} s, {out['nfev']} model runs",
              f"{'parameter':22s} {'value':>10s} {'SE':>10s} {'SE if white':>12s}  identified"]
     for name, p in out["params"].items():
+        if p.get("at_bound"):
+            lines.append(f"{name:22s} {p['value']:10.4g} {'n/a':>10s} {'n/a':>12s}  "
+                         f"NO: at the bound {p['value']:g} (no SE)")
+            continue
         lines.append(f"{name:22s} {p['value']:10.4g} {p['se']:10.2g} {p['se_white']:12.2g}  "
                      + ("yes" if p["identified"] else "NO: SE >= value"))
     lines.append(f"residual RMS {out['residual_rms_n']:.3g} N; residual variance / the "
@@ -103,19 +135,20 @@ def run_fit(args: argparse.Namespace) -> int:
         raise InputError("--bootstrap: must be 0 (none) or an integer >= 2 (an SD needs two "
                          "refits), got 1")
     base = resolve_config(args)
-    data = load(args, nagent=base.nagent, say=lambda line: _say(f"note: {line}"))
+    say, notes = _sayer("fit"), []
+    data = at_step(load(args, nagent=base.nagent, say=notes.append), args.step_time)
     check_agents(data, base.nagent)
-    for note in data.excluded:
-        _say(f"note: {note}")
     try:
         params = params_mod.parse(args.params, len(data.agent_names))
     except ValueError as err:
         raise InputError(str(err)) from None
+    for note in (*notes, *data.excluded):  # after the checks: bad input is one line
+        say(f"note: {note}")
     problem, start = study.setup(
         data.t, data.force, base, params, target_force_n=data.target_force_n,
         step_s=tuple(args.window_step), steady_s=tuple(args.window_steady),
         filter_hz=args.filter_hz, agent_names=data.agent_names)
-    _say(f"{len(data.trial_ids)} trials, {len(problem.data.values)} statistics, "
+    say(f"{len(data.trial_ids)} trials, {len(problem.data.values)} statistics, "
          f"{len(start)} free parameter{'' if len(start) == 1 else 's'}")
     bars = _StageBars(study.typical_evaluations(problem))
     fit = study.fit_study(problem, start, seed=args.seed, progress=bars)

@@ -307,6 +307,15 @@ def _fit_filter_args(parser: argparse.ArgumentParser) -> None:
                      help="fit the forces unfiltered")
 
 
+def _fit_data_args(parser: argparse.ArgumentParser) -> None:
+    data = parser.add_argument_group("the data (lab recordings)")
+    add_column_args(data)
+    data.add_argument("--step-time", type=_finite_float, metavar="S",
+                      help="time of the target's step in the record, s (a sample's): the fit "
+                           "starts there, with times counted from it (default: the record "
+                           "starts with the step, at t = 0)")
+
+
 def fit_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``fit-trial`` (and ``fit``)."""
     one = sub.add_parser(
@@ -317,9 +326,10 @@ def fit_parsers(sub: argparse._SubParsersAction) -> None:
                     "the mean of 5 simulations at the fit. docs/fit.md.")
     one.add_argument("path", type=Path, metavar="DATA",
                      help="a batch directory or force file, as for 'analyze'")
-    one.add_argument("--trial", type=int, required=True, metavar="K",
-                     help="the trial's label in DATA (trial_index / the CSV's trial column)")
-    add_column_args(one.add_argument_group("the data (lab recordings)"))
+    one.add_argument("--trial", required=True, metavar="LABEL",
+                     help="the trial's label in DATA, as analyze names it: an integer "
+                          "(trial_index, or the CSV's integer labels) or a CSV's text label")
+    _fit_data_args(one)
     one.add_argument("--window", type=nonnegative_float, nargs=2, metavar=("A", "B"),
                      help="fit (and RMSE) window, s (default: the whole trial)")
     _fit_filter_args(one)
@@ -345,7 +355,7 @@ def fit_parsers(sub: argparse._SubParsersAction) -> None:
                     "docs/fit.md.")
     study.add_argument("path", type=Path, metavar="DATA",
                        help="a batch directory or force file, as for 'analyze'")
-    add_column_args(study.add_argument_group("the data (lab recordings)"))
+    _fit_data_args(study)
     study.add_argument("--params", metavar="KEY,KEY,...",
                        help="config keys to fit, from " + ", ".join(defaults.FIT_PARAMS)
                             + " (default: the first five)")

@@ -51,8 +51,8 @@ def plot_trial_fit(path: str | os.PathLike[str], fit: TrialFit, *, names: tuple[
     if spare is not None:
         spare.axis("off")
         axes.flat[len(series) - 2].tick_params(labelbottom=True)  # above the spare panel
-        lines = [f"{k} = {v:.4g} +- {s:.2g}" for k, v, s in
-                 zip(fit.names, fit.values, fit.se, strict=True)]
+        lines = [f"{k} = {v:.4g} " + ("(at bound)" if np.isnan(s) else f"+- {s:.2g}")
+                 for k, v, s in zip(fit.names, fit.values, fit.se, strict=True)]
         spare.text(0.02, 0.98, "\n".join(lines), va="top", family="monospace",
                    fontsize="small", transform=spare.transAxes)
     fig.suptitle(title)

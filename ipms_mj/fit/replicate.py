@@ -29,6 +29,12 @@ from ipms_mj.fit.setup import data_config
 RELATIVE_SE = 1.0
 """SE / |value| below which a fitted trial's parameter is identified (the data tell
 the value from zero)."""
+SHARE_BOUND = 1e-6
+"""A fitted share this close to 0 or 1 is set to that bound of the simplex. The
+softmax reaches 0 only as a logit goes to -inf, so a share the data push to 0
+ends at 1e-10 .. 1e-19 with a meaningless delta-method SE; 1e-6 moves the
+finger's steady force by y_t 1e-6 (5 uN at 5 N), below any force sensor's
+resolution."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,8 +44,10 @@ class TrialFit:
     Attributes:
       names: the 3 + N parameter names: PARAM_NAMES, then "shares.fixed[i]".
       values: (3 + N,) fitted zeta, omega_n (rad/s), eta (1/s), shares.
-      se: (3 + N,) their standard errors (sandwich, correlated residuals).
-      se_white: (3 + N,) the white-noise Gauss-Newton SEs, for comparison.
+      se: (3 + N,) their standard errors (sandwich, correlated residuals); NaN
+        for a share at a bound (`at_bound`): no Gaussian SE there.
+      se_white: (3 + N,) the white-noise Gauss-Newton SEs, for comparison (NaN
+        likewise).
       cov: (3 + N, 3 + N) covariance of the values (the shares' block has rank N - 1).
       noise_ratio: the trial's residual mean square over the simulations'.
       residual_rms_n: RMS of trial - fit over the window and fingers, N.
@@ -69,16 +77,26 @@ class TrialFit:
     config: config_mod.Config
     nfev: int
 
-    def to_dict(self) -> dict:
-        """JSON-ready: params {name: {value, se, se_white, identified}}, table1, diagnostics.
+    @property
+    def at_bound(self) -> np.ndarray:
+        """(3 + N,) bool: a share at a bound of the simplex, exactly 0 or 1 (`SHARE_BOUND`)."""
+        return np.array([name.startswith("shares.") and value in (0.0, 1.0)
+                         for name, value in zip(self.names, self.values, strict=True)])
 
-        identified: the SE is below `RELATIVE_SE` times the value.
+    def to_dict(self) -> dict:
+        """JSON-ready: params {name: {value, se, se_white, identified, at_bound}}, table1, ...
+
+        identified: the SE is below `RELATIVE_SE` times the value, never at a
+        bound; at_bound: a share at 0 or 1, whose se and se_white are None.
         """
         return {
-            "params": {name: {"value": float(v), "se": float(s), "se_white": float(w),
-                              "identified": bool(s < RELATIVE_SE * abs(v))}
-                       for name, v, s, w in zip(self.names, self.values, self.se,
-                                                self.se_white, strict=True)},
+            "params": {name: {"value": float(v), "se": None if bound else float(s),
+                              "se_white": None if bound else float(w),
+                              "identified": bool(not bound and s < RELATIVE_SE * abs(v)),
+                              "at_bound": bool(bound)}
+                       for name, v, s, w, bound in zip(self.names, self.values, self.se,
+                                                       self.se_white, self.at_bound,
+                                                       strict=True)},
             "table1": self.table1,
             "noise_ratio": self.noise_ratio, "residual_rms_n": self.residual_rms_n,
             "window_s": [float(self.t[0]), float(self.t[-1])], "nfev": self.nfev,
@@ -128,6 +146,7 @@ def fit_trial(t: np.ndarray, force: np.ndarray, base: config_mod.Config, *,
     say(f"fitting {len(p0)} parameters to {data.size} samples ...")
     res = trial_mod.least_squares_fit(model, data, p0)
     dyn, shares = trial_mod.to_natural(res.x)
+    shares = to_bounds(shares)
     fitted = model.with_params(*dyn, shares)
     mean = data + res.fun.reshape(data.shape)
     say(f"simulating {repeats * per_repeat} noisy trials at the fit ...")
@@ -136,13 +155,21 @@ def fit_trial(t: np.ndarray, force: np.ndarray, base: config_mod.Config, *,
     nat = trial_mod.natural_jacobian(res.x)
     cov = nat @ cov_p @ nat.T
     n = cfg.nagent
+    bound = np.concatenate([np.zeros(3, dtype=bool), (shares == 0) | (shares == 1)])
     return TrialFit(
         names=(*trial_mod.PARAM_NAMES, *(f"shares.fixed[{i}]" for i in range(n))),
-        values=np.concatenate([dyn, shares]), se=np.sqrt(np.diag(cov)),
-        se_white=np.sqrt(np.diag(nat @ cov_white @ nat.T)), cov=cov, noise_ratio=ratio,
+        values=np.concatenate([dyn, shares]), se=np.where(bound, np.nan, np.sqrt(np.diag(cov))),
+        se_white=np.where(bound, np.nan, np.sqrt(np.diag(nat @ cov_white @ nat.T))),
+        cov=cov, noise_ratio=ratio,
         residual_rms_n=float(np.sqrt(np.mean(res.fun**2))), t=tw, data=data, mean=mean,
         sims=sims, table1=table1(data, sims, repeats, per_repeat),
         config=config_mod.from_dict({"noise": {"enabled": True}}, fitted), nfev=res.nfev)
+
+
+def to_bounds(shares: np.ndarray) -> np.ndarray:
+    """`shares` with those within `SHARE_BOUND` of 0 or 1 set to it, summing to 1 again."""
+    out = np.where(shares < SHARE_BOUND, 0.0, np.where(shares > 1 - SHARE_BOUND, 1.0, shares))
+    return out / out.sum()
 
 
 def _sandwich(jac: np.ndarray, resid: np.ndarray,
