@@ -249,26 +249,27 @@ def test_mat_file_finger_count_and_independence(tmp_path):
     five = np.concatenate([force, force.sum(axis=2, keepdims=True)], axis=2)
     names = np.array([*FINGERS, "display"], dtype=object)
     path = _mat(tmp_path / "lab.mat", t=t, force=five, agent_names=names)
-    _raises(r"lab.mat: 5 fingers in 'force': \['index', 'middle', 'ring', 'little', "
-            r"'display'\] \(read as \(ntrial, nstep, nagent\) = \(3, 40, 5\)\), but without "
-            r"--fingers a lab file must have 4 \(the config's agents", path, nagent=4)
+    _raises(r"lab.mat: 5 fingers in 'force' \(read as \(ntrial, nstep, nagent\) = \(3, 40, "
+            r"5\)\): \['index', 'middle', 'ring', 'little', 'display'\], but without --fingers "
+            r"a lab file must have 4 \(the config's agents", path, nagent=4)
     _raises(r"lab.mat \[force\]: column 'display' is \(nearly\) a linear combination", path)
     assert_array_equal(load_forces(path, fingers=FINGERS, nagent=4).force, force)
 
 
 def test_a_mat_of_another_layout_is_refused_stating_the_layout(tmp_path):
-    t, force = _batch(ntrial=6)  # (6, 40, 4): 6 trials, 40 samples, 4 fingers
+    t, force = _batch(ntrial=13)  # (13, 40, 4): 13 trials, 40 samples, 4 fingers
     path = _mat(tmp_path / "fingers_first.mat", t=t, force=force.transpose(2, 1, 0))
-    # (nagent, nstep, ntrial) = (4, 40, 6): read as 6 fingers; the 4 may be the fingers.
-    _raises(r"6 fingers in 'force': \['f0', .*'f5'\] \(read as \(ntrial, nstep, nagent\) = "
-            r"\(4, 40, 6\)\); if the 4 are the fingers, save the array as \(ntrial, nstep, "
-            r"nagent\): numpy F.transpose\(2, 1, 0\)", path, nagent=4)
+    # (nagent, nstep, ntrial) = (4, 40, 13): read as 13 fingers; the 4 may be the fingers.
+    _raises(r"13 fingers in 'force' \(read as \(ntrial, nstep, nagent\) = \(4, 40, 13\); "
+            r"ambiguous: if axis 0's 4 are the fingers, save the array as \(ntrial, nstep, "
+            r"nagent\), numpy F.transpose\(2, 1, 0\), MATLAB permute\(F, \[3 2 1\]\)\): "
+            r"\['f0', 'f1', 'f2', '...', 'f12'\], but", path, nagent=4)
     path = _mat(tmp_path / "time_first.mat", t=t, force=force.transpose(1, 2, 0))
     _raises(r"time_first.mat: array 'force' must have shape \(ntrial, nstep, nagent\) with "
-            r"nstep = 40, the length of 't'; got \(40, 4, 6\): its axis 0 has the 40 samples",
+            r"nstep = 40, the length of 't'; got \(40, 4, 13\): its axis 0 has the 40 samples",
             path, nagent=4)
     path = _mat(tmp_path / "short_t.mat", t=t[:-1], force=force)
-    _raises(r"got \(6, 40, 4\): no axis has the 39 samples of 't'", path, nagent=4)
+    _raises(r"got \(13, 40, 4\): no axis has the 39 samples of 't'", path, nagent=4)
 
 
 def test_a_time_that_restarts_inside_a_trial_names_the_label(tmp_path):

@@ -225,7 +225,9 @@ class FingerCountError(AnalysisError):
 
     def head(self) -> str:
         """The message without its remedy: what was found and what is needed."""
-        return (f"{self.path}: {len(self.found)} {self.what}: {self.found}{self.layout}, but "
+        shown = self.found if len(self.found) <= 12 else [*self.found[:3], "...",
+                                                            self.found[-1]]
+        return (f"{self.path}: {len(self.found)} {self.what}{self.layout}: {shown}, but "
                 f"without --fingers a lab file must have {self.nagent} (the config's agents, "
                 "agents.names)")
 

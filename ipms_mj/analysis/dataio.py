@@ -183,11 +183,12 @@ def select_fingers(data: ForceData, fingers: Sequence[str] | None, *, path: Path
 
 def _layout_note(shape: tuple[int, int, int], nagent: int | None) -> str:
     """How a .mat's (ntrial, nstep, nagent) array was read; the transposition it may need."""
-    note = f" (read as (ntrial, nstep, nagent) = {shape})"
+    note = f" (read as (ntrial, nstep, nagent) = {shape}"
     if shape[0] == nagent:
-        note += (f"; if the {shape[0]} are the fingers, save the array as (ntrial, nstep, "
-                 "nagent): numpy F.transpose(2, 1, 0), MATLAB permute(F, [3 2 1])")
-    return note
+        note += (f"; ambiguous: if axis 0's {shape[0]} are the fingers, save the array as "
+                 "(ntrial, nstep, nagent), numpy F.transpose(2, 1, 0), MATLAB "
+                 "permute(F, [3 2 1])")
+    return note + ")"
 
 
 def _check_layout(path: Path, signal: str, shape: tuple[int, ...], nstep: int) -> None:
