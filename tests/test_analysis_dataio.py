@@ -162,7 +162,8 @@ def test_bad_npz_files_error(tmp_path):
     _raises(p, r"x.npz \[force\]: force must be finite; 1 samples are not, the first at "
                r"trial 2, sample 10, finger 1: nan")
     np.savez(p, t=t[:-1], force=force)
-    _raises(p, r"x.npz \[force\]: t must have shape \(50,\) like the forces, got \(49,\)")
+    _raises(p, r"x.npz: array 'force' must have shape \(ntrial, nstep, nagent\) with nstep = "
+               r"49, the length of 't'; got \(3, 50, 4\): no axis has the 49 samples of 't'")
     _write_trials_npz(p, t, force)
     with np.load(p) as npz:
         arrays = dict(npz)
