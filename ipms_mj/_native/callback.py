@@ -39,7 +39,8 @@ import numba
 import numpy as np
 from numba import types
 
-from controllers import kernels
+from controllers import kernels, law_consensus
+from controllers.law_consensus import step as law_step  # the law (protocol.specialise)
 from ipms_mj._native import context, jitcache, mjlayout, mjlib, noise, pointers, ziggurat
 from ipms_mj._native.pointers import call, clear_byte, f64_at, f64_field, f64_ptr, i64_at, i64_ptr
 
@@ -52,6 +53,8 @@ USERDATA_SLOTS = 3
 NONFINITE = -1
 """``fail_cause`` of a trial whose pad force, measurement or force command became NaN or
 inf; i >= 0: finger i lost contact for longer than ``max_lost`` samples."""
+
+CACHE = True  # numba's disk cache (protocol.specialise: off for a Python step)
 
 _DATA = mjlayout.data_offsets()
 _TIME, _QPOS, _CTRL = _DATA["time"], _DATA["qpos"], _DATA["ctrl"]
@@ -93,7 +96,7 @@ def _check(ctx, row, k, contact, measured, command):  # noqa: PLR0917 (compiled:
             fail_step[row], fail_cause[row] = k, i
             return True
     for i in range(n):
-        if not (np.isfinite(contact[i]) and np.isfinite(measured[0, i])
+        if not (np.isfinite(contact[i]) and np.isfinite(measured[i])
                 and np.isfinite(command[0, 0, i]) and np.isfinite(command[1, 0, i])):
             fail_step[row], fail_cause[row] = k, NONFINITE
             return True
@@ -143,91 +146,51 @@ def _record(d, ctx, sample, sensors, command):
     return contact
 
 
-@numba.njit(inline="always")
-def _observer(ctx, row):
-    """(the packed beam observer, trial row `row`'s observer state (3,))."""
-    return (_f64s(ctx.observer, 0, 21 + ctx.nagent), _f64s(ctx.observer_state, 3 * row, 3))
-
-
 @numba.njit
-def _beam_target(d, ctx, row, sample, offset_k):
-    """Measure the beam (angle and rate, each with its own noise) and set the moment's target.
-
-    With the beam observer its update runs on the measurements, the PD acts
-    on its angle and rate, and the moment's estimate gains its d_hat: the
-    moment row's offset gains g0 d_hat (g0 the row's feedback on its estimate).
-    Writes the moment's offset into offset_k (`kernels.beam_target_trial`)
-    and records the target (N m).
-    """
-    angle = numba.carray(f64_field(d, _SENSORDATA), ctx.nsensordata)[ctx.beam_adr]
-    rate = numba.carray(f64_field(d, _QVEL), ctx.beam_dof + 1)[ctx.beam_dof]
+def _beam(d, ctx, row, beam):
+    """The beam's angle (rad) and rate (rad/s) at t_k into `beam`, each with its own noise."""
+    beam[0] = numba.carray(f64_field(d, _SENSORDATA), ctx.nsensordata)[ctx.beam_adr]
+    beam[1] = numba.carray(f64_field(d, _QVEL), ctx.beam_dof + 1)[ctx.beam_dof]
     if ctx.noisy:  # the trial's own beam generator: two unit normals per sample
         generator = _i64s(ctx.beam_generators, ziggurat.NADDRESSES * row, ziggurat.NADDRESSES)
         scale = _f64s(ctx.beam_scale, 0, 2)
-        angle += scale[0] * ziggurat.standard_normal(generator)
-        rate += scale[1] * ziggurat.standard_normal(generator)
-    observer, state = _observer(ctx, row)
-    if ctx.beam_observer:
-        kernels.beam_observe_trial(observer, angle, rate, state)
-        angle, rate = state[0], state[1]
-    packed = _f64s(ctx.beam, 0, 13)
-    target = kernels.beam_target_trial(packed, angle, rate,
-                                       _f64s(ctx.beam_desired, 2 * row, 2), offset_k)
-    if ctx.beam_observer:
-        offset_k[int(packed[0])] += observer[0] * state[2]
-    _f64s(ctx.moment_target, sample, 1)[0] = target
+        beam[0] += scale[0] * ziggurat.standard_normal(generator)
+        beam[1] += scale[1] * ziggurat.standard_normal(generator)
 
 
 @numba.njit
 def _sample(m, d, ctx, row, k):
-    """Record, measure, update, command and predict sample k of trial row `row`; write the controls.
-
-    The law's kernels run on this trial's own rows, as a batch of one trial.
-    """
-    nstep, n, ntask = ctx.nstep, ctx.nagent, ctx.ntask
-    gains = _f64s(ctx.gains, 0, (nstep, 2))
-    matrix = _f64s(ctx.matrix, 0, (2, n, n + ntask))
-    bias = _f64s(ctx.bias, row * n, (1, n))
+    """Record, measure, run the law's step on sample k of trial row `row`; write the controls."""
+    nstep, n, nout = ctx.nstep, ctx.nagent, ctx.nout
     tare = _f64s(ctx.tare, row * n, n)
-    prior = _f64s(ctx.prior, row * 2 * n, (2, 1, n))
-    post = _f64s(ctx.post, row * 2 * n, (2, 1, n))
     command = _f64s(ctx.command, row * 2 * n, (2, 1, n))
     drawn = _f64s(ctx.noise, row * 3 * n, (3, n))
     if ctx.noisy:  # this sample's [w_force, w_rate, v], drawn as the ideal plant draws them
         generator = _i64s(ctx.generators, ziggurat.NADDRESSES * row, ziggurat.NADDRESSES)
         noise.step_noise(generator, _f64s(ctx.scale, 0, 4), drawn)
     sample = row * nstep + k  # trial-major records: this trial's samples are contiguous
-    measured = _f64s(ctx.measured, sample * n, (1, n))
+    measured = _f64s(ctx.measured, sample * n, n)
     u = _f64s(ctx.u, sample * n, (1, n))
-    a_task = _f64s(ctx.a_task, sample, 1)
-    u_perp = _f64s(ctx.u_perp, sample * n, (1, n))
-    offset_k = _f64s(ctx.offset_k, row * ntask, ntask)
-    table = _f64s(ctx.offset, k * ntask, ntask)
-    for r in range(ntask):
-        offset_k[r] = table[r]
+    beam = np.zeros(2)
     if ctx.beam_feedback:
-        _beam_target(d, ctx, row, sample, offset_k)
-
+        _beam(d, ctx, row, beam)
     contact = _record(d, ctx, sample, _sensors(m, d, ctx, row, k), command)
     force = _f64s(ctx.force, sample * n, n)
     for i in range(n):
         force[i] = contact[i] - tare[i]
-        measured[0, i] = force[i] + drawn[2, i]
-    dt = ctx.dt_s
-    kernels.update_and_command_trial(0, measured, prior, gains[k, 0], gains[k, 1], matrix, bias,
-                                     offset_k, _f64s(ctx.spread, 0, (n, ntask)),
-                                     _f64s(ctx.tasks, row * ntask, ntask), post, u, a_task,
-                                     u_perp)
-    estimate = _f64s(ctx.estimate, sample * n, n)
-    estimate_rate = _f64s(ctx.estimate_rate, sample * n, n)
-    for i in range(n):
-        estimate[i] = post[0, 0, i]
-        estimate_rate[i] = post[1, 0, i]
-    kernels.propagate_trial(0, post, u, dt, prior)
-    if ctx.beam_feedback and ctx.beam_observer:
-        observer, state = _observer(ctx, row)
-        kernels.beam_predict_trial(observer, post, state)
-    kernels.propagate_trial(0, command, u, dt, command)
+        measured[i] = force[i] + drawn[2, i]
+    out = _f64s(ctx.law_out, row * nout, nout)
+    law_step(k, measured, beam, _f64s(ctx.law_const, 0, ctx.nconst),
+             _f64s(ctx.law_state, row * ctx.nstate, ctx.nstate), u[0], out)
+    records, widths = _i64s(ctx.law_records, 0, ctx.nsig), _i64s(ctx.law_widths, 0, ctx.nsig)
+    first = 0
+    for s in range(ctx.nsig):
+        if records[s] != 0:
+            record = _f64s(records[s], sample * widths[s], widths[s])
+            for i in range(widths[s]):
+                record[i] = out[first + i]
+        first += widths[s]
+    kernels.propagate_trial(0, command, u, ctx.dt_s, command)
     for i in range(n):
         command[0, 0, i] += drawn[0, i]
         command[1, 0, i] += drawn[1, i]
@@ -288,12 +251,12 @@ def _control(m, d):
 
 
 _BUILD = (_TIME, _FLG_RNEPOST, _QPOS, _QVEL, _CTRL, _USERDATA, _SENSORDATA, _NUSERDATA,
-          jitcache.fingerprint(kernels, noise, ziggurat, pointers, context))
+          jitcache.fingerprint(kernels, law_consensus, noise, ziggurat, pointers, context))
 """What the compiled callback bakes in: the struct offsets it reads, and the
 sources of the modules whose compiled code (and context layout) it inlines."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=CACHE)
 def _built_with():
     """`_BUILD` as it was when the cached compiled code was built."""
     return _BUILD
@@ -317,7 +280,7 @@ def control_function() -> ctypes._CFuncPtr:
     which numba's cache notices), is recompiled and replaces the cache
     (`ipms_mj._native.jitcache`).
     """
-    compiled = numba.cfunc(CONTROL_SIGNATURE, cache=True)(_control)
+    compiled = numba.cfunc(CONTROL_SIGNATURE, cache=CACHE)(_control)
     if jitcache.refresh(_built_with, _BUILD):
         compiled._cache.flush()  # numba's CFunc has no recompile()
         compiled.compile()

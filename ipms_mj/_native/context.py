@@ -30,31 +30,25 @@ _FIELDS = (  # (name, kind, meaning): `Struct`
     ("beam_adr", "i", "sensordata index of the beam angle"),
     ("max_lost", "i", "samples a pad may read no force before its trial fails"),
     ("noisy", "i", "1: draw each sample's noise from `generators`"),
-    ("ntask", "i", "task variables k"),
-    ("beam_feedback", "i", "1: the moment's target from the measured beam (`controllers.beam`)"),
+    ("beam_feedback", "i", "1: the plant measures the beam's angle and rate for the law"),
+    ("nsig", "i", "signals the law writes (`protocol.Built.signals`)"),
+    ("nout", "i", "values the law writes per step (the signals' widths summed)"),
+    ("nstate", "i", "per-trial state of the law"),
+    ("nconst", "i", "size of the law's const"),
+    ("law_const", "a", "(m,) the law's `protocol.Built.const`"),
+    ("law_state", "a", "(ntrial, nstate) each trial's law state"),
+    ("law_out", "a", "(ntrial, nout) scratch: the law's signals at the current sample"),
+    ("law_records", "n", "(nsig,) address of each signal's (ntrial, nstep, width) record, or 0"),
+    ("law_widths", "n", "(nsig,) each signal's width"),
     ("beam_dof", "i", "qvel index of the beam hinge"),
     ("dt_s", "f", "control period, s"),
     ("timestep_s", "f", "physics timestep, s"),
     ("preload_n", "f", "actuator preload p, N"),
     ("contact_eps_n", "f", "a pad force at or below this is no contact, N"),
     ("scale", "a", "(4,) noise scale (c00, c10, c11, sd), `streams.Noise.scale`"),
-    ("gains", "a", "(nstep, 2) Kalman gains"),
-    ("offset", "a", "(nstep, k) task variables' offsets (`LawParams.offsets`)"),
-    ("offset_k", "a", "(ntrial, k) scratch: the current sample's offsets"),
-    ("tasks", "a", "(ntrial, k) scratch: the task variables' commands"),
-    ("spread", "a", "(N, k) `LawParams.spread`"),
-    ("matrix", "a", "(2, N, N + k) command matrix"),
-    ("beam", "a", "(13,) `BeamFeedback.packed` (unused without beam feedback)"),
-    ("beam_desired", "a", "(ntrial, 2) the moment's desired state under beam feedback"),
     ("beam_scale", "a", "(2,) SD of the measured beam angle (rad) and rate (rad/s) noise"),
-    ("beam_observer", "i", "1: the beam observer runs (`controllers.beam_observer`)"),
-    ("observer", "a", "(21 + N,) `Observer.packed` (zeros without the observer)"),
-    ("observer_state", "a", "(ntrial, 3) each trial's observer state [theta, omega, d]"),
     ("beam_generators", "n", "(ntrial, ziggurat.NADDRESSES) beam-noise generators"),
-    ("bias", "a", "(ntrial, N) share bias, N/s^2"),
     ("tare", "a", "(ntrial, N) pad forces at t = 0, N"),
-    ("prior", "a", "(ntrial, 2, N) prior estimates [force (N), rate (N/s)]"),
-    ("post", "a", "(ntrial, 2, N) scratch: the posterior of the current sample"),
     ("command", "a", "(ntrial, 2, N) force command state [force (N), rate (N/s)]"),
     ("generators", "n", "(ntrial, ziggurat.NADDRESSES) noise generators (`Noise.lent`)"),
     ("noise", "a", "(ntrial, 3, N) current sample's noise [w_force, w_rate, v]"),
@@ -67,18 +61,13 @@ _FIELDS = (  # (name, kind, meaning): `Struct`
     ("fail_cause", "n", "(ntrial,) NONFINITE, or the finger that lost contact"),
     ("acceleration_stage", "n", "(4,) addresses of the acceleration stage's functions"),
     ("measured", "a", "(ntrial, nstep, N) out: measured force, N"),
-    ("estimate", "a", "(ntrial, nstep, N) out: posterior force estimate, N"),
-    ("estimate_rate", "a", "(ntrial, nstep, N) out: posterior rate estimate, N/s"),
     ("u", "a", "(ntrial, nstep, N) out: command, N/s^2"),
-    ("a_task", "a", "(ntrial, nstep) out: task-level command, N/s^2"),
-    ("u_perp", "a", "(ntrial, nstep, N) out: inter-agent command, N/s^2"),
     ("contact_force", "a", "(ntrial, nstep, N) out: pad force, N"),
     ("force", "a", "(ntrial, nstep, N) out: tared pad force, N"),
     ("actuator_force", "a", "(ntrial, nstep, N) out: force command, N"),
     ("rate", "a", "(ntrial, nstep, N) out: rate of the force command, N/s"),
     ("beam_angle", "a", "(ntrial, nstep) out: beam angle, rad"),
     ("qpos", "a", "(ntrial, nstep, nq) out: joint positions"),
-    ("moment_target", "a", "(ntrial, nstep) out: the moment's target under beam feedback, N m"),
 )
 
 _ARRAY_DTYPES = {"a": np.float64, "n": np.int64}
@@ -164,6 +153,10 @@ class Context:
                                  f"got {array.dtype} with strides {array.strides}")
             self._arrays[name] = array
             self._record[name] = array.ctypes.data
+
+    def keep(self, arrays: object) -> None:
+        """Keep `arrays` alive with the struct (arrays it reaches by addresses in other arrays)."""
+        self._kept = arrays
 
     def array(self, name: str) -> np.ndarray:
         """The array an address field points to."""

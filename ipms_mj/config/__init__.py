@@ -31,6 +31,8 @@ import numpy as np
 from controllers import checks, feasible, graphs, task_space
 from controllers.checks import CheckError, ConfigError
 from controllers.law import LawParams
+from controllers.laws import LawConfig
+from controllers.protocol import Law
 from controllers.settings import (
     ConsensusConfig,
     DesiredForm,
@@ -48,7 +50,7 @@ __all__ = [
     "AgentsConfig", "AnalysisConfig", "ApparatusParams", "Config", "ConfigError",
     "ConsensusConfig", "DesiredForm", "Discretization", "EstimationConfig", "Graph",
     "NoiseConfig", "RecordingConfig", "SharesConfig", "TaskConfig", "TrialConfig", "from_dict",
-    "from_toml", "law_params", "load", "parse_set", "process_cov", "toml_value",
+    "from_toml", "law_of", "law_params", "load", "parse_set", "process_cov", "toml_value",
 ]
 
 
@@ -153,6 +155,7 @@ _SECTIONS = {
     "agents": AgentsConfig,
     "task": TaskConfig,
     "consensus": ConsensusConfig,
+    "law": LawConfig,
     "noise": NoiseConfig,
     "estimation": EstimationConfig,
     "shares": SharesConfig,
@@ -170,6 +173,7 @@ class Config:
     agents: AgentsConfig = AgentsConfig()
     task: TaskConfig = TaskConfig()
     consensus: ConsensusConfig = ConsensusConfig()
+    law: LawConfig = LawConfig()
     noise: NoiseConfig = NoiseConfig()
     estimation: EstimationConfig = EstimationConfig()
     shares: SharesConfig = SharesConfig()
@@ -290,6 +294,12 @@ class Config:
 def process_cov(config: Config) -> np.ndarray:
     """Per-step process-noise covariance Q_d (2, 2) on [force, rate] of `config`."""
     return config.noise.process_cov(config.trial.dt_s)
+
+
+def law_of(config: Config) -> tuple[Law, Any]:
+    """The law `config` names (``law.kind``) and its settings (their defaults)."""
+    law = config.law.law
+    return law, law.settings()
 
 
 @functools.lru_cache(maxsize=16)

@@ -52,11 +52,13 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from controllers.beam_observer import NSTATE, PACKED, Observer
-from controllers.law import LawParams, TeamController
+from controllers import laws, protocol
+from controllers.beam_observer import Observer
+from controllers.law import LawParams
+from controllers.protocol import Law, Offer
 from ipms_mj._native import callback, mjlayout, ziggurat
 from ipms_mj._native.context import Context
-from ipms_mj.config import Config, ConfigError, law_params
+from ipms_mj.config import Config, ConfigError, law_of, law_params
 from ipms_mj.plants import base, mjcf
 from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.plants.params import FINGER_NAMES, ApparatusParams, Condition
@@ -115,8 +117,12 @@ class ApparatusPlant:
       threads: MuJoCo batch threads (0: all cores); results do not depend on it.
     """
 
-    def __init__(self, law: LawParams, params: ApparatusParams, *, threads: int = 0):
+    def __init__(self, law: LawParams, params: ApparatusParams, *, threads: int = 0,  # noqa: PLR0913
+                 kind: Law | None = None, settings: object = None):
         """Build the model of `params` and check it against the compiled callback.
+
+        `law` is the task and noise the law is built on, `kind` the law that
+        closes the loop (None: the paper's), `settings` its settings (None: defaults).
 
         Raises:
           ConfigError: if the law is not of the four fingers, or its control
@@ -131,6 +137,12 @@ class ApparatusPlant:
         mjlayout.check(self.model)
         self._ids = mjcf.ApparatusIds.from_model(self.model)
         self.observer = self._observer()
+        self.kind = kind or laws.LAWS[laws.DEFAULT]
+        self.built = self.kind.build(
+            law, settings or self.kind.settings(),
+            Offer(beam=self.beam_feedback,
+                  observer=None if self.observer is None else self.observer.packed))
+        self._loop = protocol.specialise(callback, self.kind)
 
     def _observer(self) -> Observer | None:
         """The beam observer of the law's beam feedback on this model, or None (none runs)."""
@@ -151,7 +163,9 @@ class ApparatusPlant:
     def from_config(cls, config: Config, *, threads: int = 0) -> ApparatusPlant:
         """The plant of `config`'s law and apparatus section (`check`ed first)."""
         check(config)
-        return cls(law_params(config), config.apparatus, threads=threads)
+        kind, settings = law_of(config)
+        return cls(law_params(config), config.apparatus, threads=threads, kind=kind,
+                   settings=settings)
 
     @property
     def beam_feedback(self) -> bool:
@@ -166,8 +180,8 @@ class ApparatusPlant:
                       actuator_force=np.empty((ntrial, nstep, n)),
                       beam_angle=np.empty((ntrial, nstep)),
                       qpos=np.empty((ntrial, nstep, self.model.nq)))
-        if self.beam_feedback:
-            arrays["moment_target"] = np.empty((ntrial, nstep))
+        own = base.law_arrays(self.built.signals, ntrial, nstep, n)
+        arrays.update({name: arr for name, arr in own.items() if name not in arrays})
         return arrays
 
     def simulate(self, shares: np.ndarray, noise: Noise, *,
@@ -197,10 +211,10 @@ class ApparatusPlant:
         batch.forward()
         tare = sensors[:, ids.pad_force_adr].copy()
         arrays = base.outputs(self.empty, ntrial, out)
-        ctx = self._context(TeamController(law, shares), tare, sensors, noise, arrays)
+        ctx = self._context(shares, tare, sensors, noise, arrays)
         callback.claim(batch, ctx.address)
         warned = _Warnings(ntrial)
-        with callback.installed(), noise.lent() as generators:
+        with self._loop.installed(), noise.lent() as generators:
             ctx.set(noisy=int(generators is not None))
             unused = np.zeros((ntrial, ziggurat.NADDRESSES), dtype=np.int64)
             beam_generators = noise.beam_addresses
@@ -224,36 +238,33 @@ class ApparatusPlant:
         failed_at, messages = _failures(ctx, warned, law.dt_s)
         return base.Chunk(arrays, failed_at, messages)
 
-    def _context(self, team: TeamController, tare: np.ndarray, sensors: np.ndarray,
+    def _context(self, shares: np.ndarray, tare: np.ndarray, sensors: np.ndarray,
                  noise: Noise, arrays: dict[str, np.ndarray]) -> Context:
         """The callback's context of a chunk: sizes, the law, its state and where samples go."""
-        law, model, ids, params = self.law, self.model, self._ids, self.params
+        law, model, ids, params, built = self.law, self.model, self._ids, self.params, self.built
         ntrial, n = tare.shape
         if sensors.shape != (ntrial, model.nsensordata) or not sensors.flags.c_contiguous:
             raise RuntimeError(f"Batch.bind('sensordata') is not a C-contiguous (nsim, "
                                f"nsensordata) array (shape {sensors.shape}, strides "
                                f"{sensors.strides})")
+        records = base.law_records(built.signals, arrays, ntrial, law.nstep, n)
+        widths = np.array([rec.shape[2] for rec in records], dtype=np.int64)
         ctx = Context()
-        ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n, ntask=law.ntask,
+        ctx.set(nstep=law.nstep, ntrial=ntrial, nagent=n,
                 beam_feedback=int(self.beam_feedback), beam_dof=ids.beam_dof_adr,
-                beam_observer=int(self.observer is not None),
                 nq=model.nq, nu=model.nu,
                 nsensordata=model.nsensordata, nsub=self.nsub,
                 current_sensors=int(params.current_sensors), beam_adr=ids.beam_angle_adr,
                 max_lost=int(min(np.ceil(params.max_contact_loss_s / law.dt_s), law.nstep)),
                 dt_s=law.dt_s, timestep_s=params.timestep_s, preload_n=params.preload_n,
-                contact_eps_n=CONTACT_EPS_N)
-        beam = np.zeros(13) if law.beam is None else law.beam.packed
-        inputs = {"scale": noise.scale, "gains": law.gains, "offset": team.offsets,
-                  "offset_k": np.zeros((ntrial, law.ntask)), "tasks": np.zeros((ntrial, law.ntask)),
-                  "spread": law.spread, "beam": beam, "beam_desired": np.zeros((ntrial, 2)),
-                  "beam_scale": noise.beam_scale,
-                  "observer": (np.zeros(PACKED + n) if self.observer is None
-                               else self.observer.packed),
-                  "observer_state": np.zeros((ntrial, NSTATE)),  # level, at rest, d = 0
-                  "matrix": team.matrix, "bias": team.bias, "tare": tare,
-                  "prior": np.zeros((ntrial, 2, n)),  # zhat(0) = 0, as `TeamController.prior`
-                  "post": np.zeros((ntrial, 2, n)),
+                contact_eps_n=CONTACT_EPS_N, nsig=len(records), nout=int(widths.sum()),
+                nstate=built.nstate, nconst=built.const.size)
+        inputs = {"scale": noise.scale, "beam_scale": noise.beam_scale,
+                  "law_const": built.const, "law_state": built.initial(shares),
+                  "law_out": np.zeros((ntrial, max(int(widths.sum()), 1))),
+                  "law_records": np.array([rec.ctypes.data if rec.shape[0] else 0
+                                           for rec in records], dtype=np.int64),
+                  "law_widths": widths, "tare": tare,
                   "command": np.zeros((ntrial, 2, n)), "noise": np.zeros((ntrial, 3, n)),
                   "sensors": sensors, "pad_adr": ids.pad_force_adr, "act_id": ids.actuator_id,
                   "next_k": np.zeros(ntrial, dtype=np.int64),
@@ -264,10 +275,14 @@ class ApparatusPlant:
         ctx.point(**{name: np.ascontiguousarray(arr, dtype=np.int64 if arr.dtype.kind in "iu"
                                                 else np.float64)
                      for name, arr in inputs.items()})
-        ctx.point(**arrays)  # the chunk's records, written in place
-        if "moment_target" not in arrays:
-            ctx.point(moment_target=np.zeros(1))  # never written without beam feedback
+        ctx.point(**{name: arrays[name] for name in _CALLBACK_RECORDS})  # written in place
+        ctx.keep(records)  # the law's records, by address
         return ctx
+
+
+_CALLBACK_RECORDS = ("measured", "u", "contact_force", "force", "actuator_force", "rate",
+                     "beam_angle", "qpos")
+"""The plant's records the callback writes through the context's fields."""
 
 
 class _Warnings:

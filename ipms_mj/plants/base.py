@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from controllers.protocol import Signal
 from ipms_mj.config import Config
 from ipms_mj.plants.streams import Noise
 
@@ -28,6 +29,9 @@ COMMON = ("force", "rate", "measured", "estimate", "estimate_rate", "u", "a_task
 the command u (N/s^2), the inter-agent part u_perp (u_cons, in null(J), N/s^2);
 a_task (ntrial, nstep) the first task variable's command (N/s^2; for J = 1^T the
 task-level command, u_par = a_task 1; else u_par = u - u_perp)."""
+
+PLANT_SIGNALS = ("force", "rate", "measured", "u")
+"""The `COMMON` arrays the plant records; the others are the law's (NaN if it lacks one)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +78,27 @@ def outputs(empty: Callable[[int], dict[str, np.ndarray]], ntrial: int,
                              f"{(ntrial, *shape[1:])}, got "
                              f"{None if arr is None else (arr.shape, arr.dtype, arr.strides)}")
     return {name: out[name] for name in wanted}
+
+
+def law_records(signals: tuple[Signal, ...], arrays: dict[str, np.ndarray], ntrial: int,
+                nstep: int, nagent: int) -> tuple[np.ndarray, ...]:
+    """The (ntrial, nstep, width) views of `arrays` a law's step records its `signals` into.
+
+    A signal without an array is not recorded (a (0, 0, width) placeholder);
+    a common law signal the law does not write is NaN.
+    """
+    for name in COMMON:
+        if name in arrays and name not in PLANT_SIGNALS and all(s.name != name for s in signals):
+            arrays[name].fill(np.nan)
+    return tuple(arrays[s.name].reshape(ntrial, nstep, s.size(nagent)) if s.name in arrays
+                 else np.empty((0, 0, s.size(nagent))) for s in signals)
+
+
+def law_arrays(signals: tuple[Signal, ...], ntrial: int, nstep: int,
+               nagent: int) -> dict[str, np.ndarray]:
+    """Uninitialised arrays of a law's signals: (ntrial, nstep) for width 1, else (.., width)."""
+    return {s.name: np.empty((ntrial, nstep) if s.size(nagent) == 1 and s.width != "N"
+                             else (ntrial, nstep, s.size(nagent))) for s in signals}
 
 
 def common_arrays(ntrial: int, nstep: int, nagent: int) -> dict[str, np.ndarray]:

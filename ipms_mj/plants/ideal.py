@@ -14,9 +14,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers import kernels
-from controllers.law import LawParams, TeamController
-from ipms_mj.config import Config, law_params
+from controllers import ideal_loop, laws, protocol
+from controllers.law import LawParams
+from controllers.protocol import Law, Offer
+from ipms_mj.config import Config, law_of, law_params
 from ipms_mj.plants import base
 from ipms_mj.plants.base import BLOCK_STEPS
 from ipms_mj.plants.streams import Noise
@@ -28,22 +29,31 @@ _CHECKED = ("force", "rate", "measured", "estimate", "estimate_rate", "u")
 class IdealPlant:
     """The law closing the loop on N noisy double integrators (`base.PlantProtocol`)."""
 
-    def __init__(self, law: LawParams):
+    def __init__(self, law: LawParams, kind: Law | None = None, settings: object = None):
         """The plant of a law.
 
         Args:
-          law: the controllers' parameters (their control period and steps are the plant's).
+          law: the task and noise the law is built on (its control period and
+            steps are the plant's).
+          kind: the law that closes the loop (`controllers.protocol`); None: the paper's.
+          settings: its settings (None: their defaults).
         """
         self.law = law
+        self.kind = kind or laws.LAWS[laws.DEFAULT]
+        self.built = self.kind.build(law, settings or self.kind.settings(), Offer())
+        self._loop = protocol.specialise(ideal_loop, self.kind)
 
     @classmethod
     def from_config(cls, config: Config, *, threads: int = 0) -> IdealPlant:  # noqa: ARG003
         """The plant of `config`'s law; it runs on one thread whatever `threads` says."""
-        return cls(law_params(config))
+        return cls(law_params(config), *law_of(config))
 
     def empty(self, ntrial: int) -> dict[str, np.ndarray]:
-        """The `base.COMMON` arrays of `ntrial` trials, uninitialised."""
-        return base.common_arrays(ntrial, self.law.nstep, self.law.nagent)
+        """The `base.COMMON` arrays of `ntrial` trials, then the law's own, uninitialised."""
+        nstep, n = self.law.nstep, self.law.nagent
+        arrays = base.common_arrays(ntrial, nstep, n)
+        own = base.law_arrays(self.built.signals, ntrial, nstep, n)
+        return {**arrays, **{name: arr for name, arr in own.items() if name not in arrays}}
 
     def simulate(self, shares: np.ndarray, noise: Noise, *,
                  progress: Callable[[int], None] | None = None,
@@ -54,15 +64,16 @@ class IdealPlant:
         """
         law = self.law
         ntrial, n = shares.shape
-        ctrl = TeamController(law, shares)
         arrays = base.outputs(self.empty, ntrial, out)
         failed_at = np.full(ntrial, -1)
         state = np.zeros((2, ntrial, n))  # [force, rate] of every trial and agent
+        law_state = self.built.initial(shares)
+        plant = tuple(arrays[name] for name in ("force", "rate", "measured", "u"))
+        records = base.law_records(self.built.signals, arrays, ntrial, law.nstep, n)
         for start in range(0, law.nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, law.nstep)
-            kernels.ideal_steps(start, law.gains, ctrl.offsets, ctrl.matrix, ctrl.bias,
-                                law.spread, law.dt_s, noise.block(start, stop), state,
-                                ctrl.prior, *arrays.values())
+            self._loop.ideal_steps(start, self.built.const, law.dt_s, noise.block(start, stop),
+                                   state, law_state, plant, records)
             if not np.isfinite(state).all():
                 _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
             if progress is not None:
