@@ -33,6 +33,7 @@ import dataclasses
 import importlib.util
 import inspect
 import os
+import sys
 import tempfile
 import zlib
 from collections.abc import Callable
@@ -136,6 +137,9 @@ def _folder() -> Path:
     return folder
 
 
+_OWN_CRC = zlib.crc32(Path(__file__).read_bytes())
+"""This module's source in every specialised file's name (it writes them)."""
+
 _SPECIALISED: dict[tuple[str, int], ModuleType] = {}
 
 
@@ -167,7 +171,7 @@ def specialise(loop: ModuleType, law: Law) -> ModuleType:
                  "        _python_step(k, measured, beam, const, state, u, out)")
         cache = "CACHE = False"
     text = source.replace(LAW_LINE, lines).replace(CACHE_LINE, cache)
-    crc = zlib.crc32(law_source.encode(), zlib.crc32(text.encode()))
+    crc = zlib.crc32(law_source.encode(), zlib.crc32(text.encode(), _OWN_CRC))
     key = (loop.__name__, crc)
     if key not in _SPECIALISED:
         path = _folder() / f"{loop.__name__.rsplit('.', 1)[-1]}_{law.name}_{crc:08x}.py"
@@ -177,6 +181,7 @@ def specialise(loop: ModuleType, law: Law) -> ModuleType:
             partial.replace(path)  # atomic: another process may write the same file
         spec = importlib.util.spec_from_file_location(f"_ipms_law_{path.stem}", path)
         specialised = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = specialised  # numba's object mode looks its globals up there
         spec.loader.exec_module(specialised)
         _SPECIALISED[key] = specialised
     return _SPECIALISED[key]

@@ -70,12 +70,14 @@ class IdealPlant:
         law_state = self.built.initial(shares)
         plant = tuple(arrays[name] for name in ("force", "rate", "measured", "u"))
         records = base.law_records(self.built.signals, arrays, ntrial, law.nstep, n)
+        written = set(base.PLANT_SIGNALS) | {s.name for s in self.built.signals}
+        checked = [name for name in _CHECKED if name in written]
         for start in range(0, law.nstep, BLOCK_STEPS):
             stop = min(start + BLOCK_STEPS, law.nstep)
             self._loop.ideal_steps(start, self.built.const, law.dt_s, noise.block(start, stop),
                                    state, law_state, plant, records)
             if not np.isfinite(state).all():
-                _mark_failures([arrays[name] for name in _CHECKED], failed_at, start, stop)
+                _mark_failures([arrays[name] for name in checked], failed_at, start, stop)
             if progress is not None:
                 progress(stop - start)
         messages = tuple("" if k < 0 else
