@@ -53,7 +53,9 @@ def ideal_steps(start, const, dt_s, noise, state, law_state, plant, records):  #
             for i in range(n):
                 meas[i] = z[0, 0, i] + noise[row, j, 2, i]
             if force.shape[0]:
-                force[row, k], rate[row, k] = z[0, 0], z[1, 0]
+                force[row, k] = z[0, 0]
+            if rate.shape[0]:
+                rate[row, k] = z[1, 0]
             if measured.shape[0]:
                 measured[row, k] = meas
             law_step(k, meas, beam, const, law_state[row], cmd, out)

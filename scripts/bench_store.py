@@ -78,7 +78,7 @@ _PEAK = textwrap.dedent("""
     st = store.TrialStore.create(path, config=cfg, seed=1, plant=Plant.IDEAL, ntrial=ntrial,
                                  chunk_size=256, specs=specs, signals=("force",),
                                  dtype="float32")
-    engine.run_to_store(st, engine.RunSpec(cfg, 1, Plant.IDEAL))
+    engine.run_to_store(st, engine.RunSpec(cfg, 1, Plant.IDEAL, signals=("force",)))
     print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024))
 """)
 

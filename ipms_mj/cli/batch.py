@@ -119,7 +119,7 @@ def batch(args: argparse.Namespace) -> int:
     out = run_output.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
     live = live_view(args, rrd)
-    specs = store.plant_signals(cfg, args.plant)  # a 2-sample trial: also checks the plant
+    specs = store.plant_signals(cfg, args.plant)  # as declared: also checks the plant
     try:
         signals = store.choose_signals(specs, args.signals)
     except ValueError as err:
@@ -136,7 +136,8 @@ def batch(args: argparse.Namespace) -> int:
     except ValueError as err:
         raise InputError(str(err)) from None
     progress = run_progress(cfg, args, args.trials)
-    spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads)
+    spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads,
+                          None if args.signals is None else signals)
     start = time.perf_counter()
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:

@@ -46,7 +46,7 @@ reads no contact force for longer than ``apparatus.max_contact_loss_s``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 
 import mujoco
 import mujoco.batch
@@ -172,21 +172,25 @@ class ApparatusPlant:
         """Whether the agents see the beam (a law with beam feedback, on a free beam)."""
         return self.law.beam is not None and self.params.condition is Condition.MOVING
 
-    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
-        """The `base.COMMON` arrays, the apparatus's own (`simulate`), all uninitialised."""
-        nstep, n = self.law.nstep, self.law.nagent
-        arrays = base.common_arrays(ntrial, nstep, n)
-        arrays.update(contact_force=np.empty((ntrial, nstep, n)),
-                      actuator_force=np.empty((ntrial, nstep, n)),
-                      beam_angle=np.empty((ntrial, nstep)),
-                      qpos=np.empty((ntrial, nstep, self.model.nq)))
-        own = base.law_arrays(self.built.signals, ntrial, nstep, n)
-        arrays.update({name: arr for name, arr in own.items() if name not in arrays})
-        return arrays
+    def empty(self, ntrial: int, names: Collection[str] | None = None) -> dict[str, np.ndarray]:
+        """The `base.COMMON` arrays, the apparatus's own (`simulate`), all uninitialised.
 
-    def simulate(self, shares: np.ndarray, noise: Noise, *,
+        `names`: only these and the plant's records the callback writes
+        (`_CALLBACK_RECORDS`); None: all.
+        """
+        nstep, n = self.law.nstep, self.law.nagent
+        shapes = {name: arr.shape[1:] for name, arr in base.common_arrays(0, nstep, n).items()}
+        shapes.update(contact_force=(nstep, n), actuator_force=(nstep, n), beam_angle=(nstep,),
+                      qpos=(nstep, self.model.nq))
+        for name, arr in base.law_arrays(self.built.signals, 0, nstep, n).items():
+            shapes.setdefault(name, arr.shape[1:])
+        return base.chosen(shapes, ntrial, None if names is None
+                           else {*names, *_CALLBACK_RECORDS})
+
+    def simulate(self, shares: np.ndarray, noise: Noise, *,  # noqa: PLR0913
                  progress: Callable[[int], None] | None = None,
-                 out: dict[str, np.ndarray] | None = None) -> base.Chunk:
+                 out: dict[str, np.ndarray] | None = None,
+                 names: Collection[str] | None = None) -> base.Chunk:
         """Simulate a chunk of trials (`base.PlantProtocol.simulate`).
 
         The controller runs inside the physics (`ipms_mj._native.callback`);
@@ -210,7 +214,7 @@ class ApparatusPlant:
         ctrl_in[:, ids.actuator_id] = params.preload_n
         batch.forward()
         tare = sensors[:, ids.pad_force_adr].copy()
-        arrays = base.outputs(self.empty, ntrial, out)
+        arrays = base.outputs(self.empty, ntrial, out, names)
         ctx = self._context(shares, tare, sensors, noise, arrays)
         callback.claim(batch, ctx.address)
         warned = _Warnings(ntrial)

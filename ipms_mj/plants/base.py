@@ -9,7 +9,7 @@ only, never on the other trials of the chunk.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from typing import Protocol
 
 import numpy as np
@@ -39,7 +39,8 @@ class Chunk:
     """A chunk of simulated trials, trial-major.
 
     Attributes:
-      arrays: the `COMMON` arrays, then the plant's own, each (ntrial, nstep, ...).
+      arrays: the `COMMON` arrays, then the plant's own, each (ntrial, nstep, ...)
+        (only those asked for: `PlantProtocol.empty`).
         A failed trial's samples from its failure on are not meaningful.
       failed_at: (ntrial,) int, the first failed step of each trial, or -1.
       messages: why each trial failed ("" where it did not), with its step and time.
@@ -50,9 +51,6 @@ class Chunk:
     messages: tuple[str, ...]
 
     def __post_init__(self):
-        missing = [name for name in COMMON if name not in self.arrays]
-        if missing:
-            raise ValueError(f"Chunk.arrays lacks {missing}")
         ntrial = len(self.failed_at)
         wrong = {k: v.shape for k, v in self.arrays.items() if v.shape[0] != ntrial}
         if wrong or len(self.messages) != ntrial:
@@ -60,16 +58,17 @@ class Chunk:
                              f"{len(self.messages)} messages")
 
 
-def outputs(empty: Callable[[int], dict[str, np.ndarray]], ntrial: int,
-            out: dict[str, np.ndarray] | None) -> dict[str, np.ndarray]:
-    """`out` checked against what `empty(ntrial)` would make, or `empty(ntrial)` if None.
+def outputs(empty: Callable[..., dict[str, np.ndarray]], ntrial: int,
+            out: dict[str, np.ndarray] | None,
+            names: Collection[str] | None = None) -> dict[str, np.ndarray]:
+    """`out` checked against what `empty(ntrial, names)` would make, or that if None.
 
     Raises:
       ValueError: if `out` lacks an array, or one's shape, dtype or layout differs.
     """
     if out is None:
-        return empty(ntrial)
-    wanted = {name: (arr.shape, arr.dtype) for name, arr in empty(0).items()}
+        return empty(ntrial, names)
+    wanted = {name: (arr.shape, arr.dtype) for name, arr in empty(0, names).items()}
     for name, (shape, dtype) in wanted.items():
         arr = out.get(name)
         if (arr is None or arr.shape != (ntrial, *shape[1:]) or arr.dtype != dtype
@@ -107,6 +106,13 @@ def common_arrays(ntrial: int, nstep: int, nagent: int) -> dict[str, np.ndarray]
             for name in COMMON}
 
 
+def chosen(shapes: dict[str, tuple[int, ...]], ntrial: int,
+           names: Collection[str] | None) -> dict[str, np.ndarray]:
+    """Uninitialised (ntrial, *shape) float64 arrays of `shapes`, only `names` (None: all)."""
+    return {name: np.empty((ntrial, *shape)) for name, shape in shapes.items()
+            if names is None or name in names}
+
+
 class PlantProtocol(Protocol):
     """What the runner needs of a plant."""
 
@@ -119,22 +125,28 @@ class PlantProtocol(Protocol):
         """
         ...
 
-    def empty(self, ntrial: int) -> dict[str, np.ndarray]:
-        """Uninitialised, C-contiguous arrays of `ntrial` trials: those `simulate` fills."""
+    def empty(self, ntrial: int, names: Collection[str] | None = None) -> dict[str, np.ndarray]:
+        """Uninitialised, C-contiguous arrays of `ntrial` trials: those `simulate` fills.
+
+        `names`: only these (None: every array the plant and its law declare);
+        ``empty(0)`` declares them, with their shapes, at no cost.
+        """
         ...
 
-    def simulate(self, shares: np.ndarray, noise: Noise, *,
+    def simulate(self, shares: np.ndarray, noise: Noise, *,  # noqa: PLR0913
                  progress: Callable[[int], None] | None = None,
-                 out: dict[str, np.ndarray] | None = None) -> Chunk:
-        """Simulate a chunk of trials.
+                 out: dict[str, np.ndarray] | None = None,
+                 names: Collection[str] | None = None) -> Chunk:
+        """Simulate a chunk of trials, computing and holding only the arrays `names` (None: all).
 
         Args:
           shares: (ntrial, N) sharing ratios, each row summing to 1.
           noise: the trials' noise (`ipms_mj.plants.streams.Noise`), from step 0.
           progress: called with the number of control steps just completed
             (of every trial of the chunk).
-          out: the arrays to fill, as `empty(ntrial)` would make them (e.g.
+          out: the arrays to fill, as `empty(ntrial, names)` would make them (e.g.
             rows of a whole run's, C-contiguous); None: allocated here.
+          names: the arrays to compute and hold (`empty`); None: all.
 
         Returns:
           The chunk's trial-major arrays (`out`, if given) and failures.

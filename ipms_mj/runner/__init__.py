@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import enum
 import operator
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 
 import numpy as np
 
@@ -20,8 +20,9 @@ from controllers import shares as shares_mod
 from ipms_mj.config import Config, law_params, process_cov
 from ipms_mj.plants import apparatus, base, ideal
 from ipms_mj.plants.streams import Noise, beam_generator, trial_generators
+from ipms_mj.runner.task_signals import NAMES as TASK_SIGNALS
 from ipms_mj.runner.task_signals import task_signals
-from ipms_mj.trials import Trials
+from ipms_mj.trials import AGENT_SIGNALS, Trials
 
 
 class Plant(enum.Enum):
@@ -70,6 +71,7 @@ def run(
     chunk_size: int = 256,
     threads: int = 0,
     progress: Progress | None = None,
+    signals: Collection[str] | None = None,
 ) -> Trials:
     """Simulate trials first_trial .. first_trial + ntrial - 1 of a run.
 
@@ -84,6 +86,8 @@ def run(
       threads: MuJoCo batch threads for the apparatus (0: all cores);
         results do not depend on it.
       progress: called with the number of trial-steps just completed.
+      signals: the `signal_shapes` names to compute and hold (None: all); the
+        others are NaN without memory (a read-only broadcast).
 
     Returns:
       All trials, in order; failed ones are marked, with a message each. The
@@ -91,15 +95,16 @@ def run(
     """
     simulator = _plant(config, ntrial=ntrial, seed=seed, plant=plant, chunk_size=chunk_size,
                        threads=threads)
-    whole = simulator.empty(ntrial)  # each chunk's plant writes its rows in place
+    names = held(config, signals)
+    whole = simulator.empty(ntrial, names)  # each chunk's plant writes its rows in place
     parts = [(ids, shares, chunk.failed_at, chunk.messages)
              for ids, shares, chunk in _simulated(
                  config, simulator, seed=seed, trials=range(first_trial, first_trial + ntrial),
-                 chunk_size=chunk_size, progress=progress, whole=whole)]
+                 chunk_size=chunk_size, progress=progress, whole=whole, names=names)]
     return _trials(config, np.concatenate([p[0] for p in parts]),
                    np.concatenate([p[1] for p in parts]),
                    base.Chunk(whole, np.concatenate([p[2] for p in parts]),
-                              tuple(m for p in parts for m in p[3])))
+                              tuple(m for p in parts for m in p[3])), signals)
 
 
 def iter_chunks(
@@ -112,6 +117,7 @@ def iter_chunks(
     chunk_size: int = 256,
     threads: int = 0,
     progress: Progress | None = None,
+    signals: Collection[str] | None = None,
 ) -> Iterator[Trials]:
     """The trials of `run`, one `Trials` per chunk of `chunk_size` trials, in order.
 
@@ -132,8 +138,39 @@ def iter_chunks(
                        threads=threads)
     chunks = _simulated(config, simulator, seed=seed,
                         trials=range(first_trial, first_trial + ntrial), chunk_size=chunk_size,
-                        progress=progress, whole=None)
-    return (_trials(config, ids, shares, chunk) for ids, shares, chunk in chunks)
+                        progress=progress, whole=None, names=held(config, signals))
+    return (_trials(config, ids, shares, chunk, signals) for ids, shares, chunk in chunks)
+
+
+def held(config: Config, signals: Collection[str] | None) -> set[str] | None:
+    """The plant's arrays a run computes and holds to give `signals` (None: all)."""
+    if signals is None:
+        return None
+    names = set(signals)
+    if "u_par" in names:  # u_task = J^+ a_r: a_task 1 for one task variable, else u - u_perp
+        names |= {"a_task"} if len(config.task_jacobian()) == 1 else {"u", "u_perp"}
+    if names & set(TASK_SIGNALS):
+        names.add("force")
+    return names
+
+
+def signal_shapes(config: Config, plant: Plant) -> dict[str, tuple[int, ...]]:
+    """Each per-trial time series of a run's `Trials` (signals, then extra): its shape.
+
+    The shape after (trial, time), declared by the plant and its law: nothing is simulated.
+
+    Raises:
+      ConfigError: if the config cannot run on the plant.
+    """
+    arrays = PLANTS[plant].from_config(config, threads=1).empty(0)
+    n = config.nagent
+    shapes = {name: (n,) for name in AGENT_SIGNALS}
+    shapes.update({name: arr.shape[2:] for name, arr in arrays.items() if name not in base.COMMON})
+    shapes["estimate_rate"] = (n,)
+    shapes["task"] = (len(config.task_jacobian()),)
+    if n == len(config.apparatus.pad_positions_m):
+        shapes["moment"] = ()
+    return shapes
 
 
 def _plant(config: Config, *, ntrial: int, seed: int, plant: Plant, chunk_size: int,
@@ -145,7 +182,7 @@ def _plant(config: Config, *, ntrial: int, seed: int, plant: Plant, chunk_size: 
 
 def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, trials: range,  # noqa: PLR0913
                chunk_size: int, progress: Progress | None,
-               whole: dict[str, np.ndarray] | None,
+               whole: dict[str, np.ndarray] | None, names: set[str] | None,
                ) -> Iterator[tuple[np.ndarray, np.ndarray, base.Chunk]]:
     """(trial ids, shares (ntrial, N), chunk) of `trials`, `chunk_size` at a time.
 
@@ -159,25 +196,39 @@ def _simulated(config: Config, simulator: base.PlantProtocol, *, seed: int, tria
         step_progress = None if progress is None else (lambda k, c=len(ids): progress(k * c))
         rows = slice(start - trials.start, ids[-1] + 1 - trials.start)
         out = None if whole is None else {name: arr[rows] for name, arr in whole.items()}
-        chunk = simulator.simulate(shares, noise, progress=step_progress, out=out)
+        chunk = simulator.simulate(shares, noise, progress=step_progress, out=out, names=names)
         for row in np.flatnonzero(chunk.failed_at >= 0):  # a failed trial's later samples: NaN
             for arr in chunk.arrays.values():
                 arr[row, int(chunk.failed_at[row]):] = np.nan
         yield ids, shares, chunk
 
 
-def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chunk) -> Trials:
-    """The `Trials` of a chunk's arrays (signals and extras share the chunk's memory)."""
+def _trials(config: Config, ids: np.ndarray, shares: np.ndarray, chunk: base.Chunk,  # noqa: PLR0913
+            wanted: Collection[str] | None = None) -> Trials:
+    """The `Trials` of a chunk's arrays (signals and extras share the chunk's memory).
+
+    With `wanted`, a signal not among them is NaN (a broadcast, no memory),
+    and an extra not among them is left out.
+    """
     arrays, law = chunk.arrays, law_params(config)
-    ntrial, nstep = arrays["a_task"].shape
-    signals = {name: arrays[name] for name in ("force", "rate", "measured", "estimate", "u")}
-    signals["u_par"] = (np.broadcast_to(arrays["a_task"][:, :, None],
-                                        (ntrial, nstep, config.nagent)) if law.ntask == 1
-                        else arrays["u"] - arrays["u_perp"])  # u_task = J^+ a_r
-    signals["u_perp"] = arrays["u_perp"]
-    extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON}
-    extra["estimate_rate"] = arrays["estimate_rate"]
-    extra.update(task_signals(config, arrays["force"]))
+    ntrial, nstep = len(ids), config.trial.nstep
+    absent = np.broadcast_to(np.float64(np.nan), (ntrial, nstep, config.nagent))
+    signals = {name: arrays.get(name, absent)
+               for name in ("force", "rate", "measured", "estimate", "u")}
+    if wanted is not None and "u_par" not in wanted:
+        signals["u_par"] = absent
+    else:
+        signals["u_par"] = (np.broadcast_to(arrays["a_task"][:, :, None],
+                                            (ntrial, nstep, config.nagent)) if law.ntask == 1
+                            else arrays["u"] - arrays["u_perp"])  # u_task = J^+ a_r
+    signals["u_perp"] = arrays.get("u_perp", absent)
+    extra = {name: arr for name, arr in arrays.items() if name not in base.COMMON
+             and (wanted is None or name in wanted)}
+    if "estimate_rate" in arrays and (wanted is None or "estimate_rate" in wanted):
+        extra["estimate_rate"] = arrays["estimate_rate"]
+    if wanted is None or set(wanted) & set(TASK_SIGNALS):
+        extra.update({name: arr for name, arr in task_signals(config, arrays["force"]).items()
+                      if wanted is None or name in wanted})
     failed = chunk.failed_at >= 0
     return Trials(
         t=np.arange(nstep) * config.trial.dt_s,

@@ -102,19 +102,21 @@ class RunSpec:
       seed: the run's seed.
       plant: which plant.
       threads: MuJoCo threads per chunk (0: all cores; on a Dask worker, one).
+      signals: the signals computed and held (`runner.run`; None: all).
     """
 
     config: Config
     seed: int
     plant: Plant
     threads: int = 0
+    signals: tuple[str, ...] | None = None
 
     def simulate(self, a: int, b: int, progress: Progress | None = None) -> Trials:
         """Trials a .. b - 1, bit-identical to the same trials of any bigger run."""
         # One chunk of the runner's stream: `run` would copy it into a whole-run buffer.
         return next(iter_chunks(self.config, ntrial=b - a, first_trial=a, seed=self.seed,
                                 plant=self.plant, chunk_size=b - a, threads=self.threads,
-                                progress=progress))
+                                progress=progress, signals=self.signals))
 
     def on_worker(self) -> RunSpec:
         """The spec a Dask worker runs: one MuJoCo thread for threads=0 (a worker is one)."""

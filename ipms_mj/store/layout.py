@@ -1,8 +1,8 @@
 """What a run stores: the per-trial arrays of a plant, their dims, the signals chosen.
 
 Every array of a run's `Trials` whose first axis is the trial is one store
-array. Its per-trial shape comes from a probe: one trial of two samples of the
-same config and plant, so the layout always matches what the plant returns.
+array. Its per-trial shape is what the plant and its law declare
+(`runner.signal_shapes`): nothing is simulated to learn it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 
 from ipms_mj.config import Config
-from ipms_mj.runner import Plant, run
+from ipms_mj.runner import Plant, signal_shapes
 
 DTYPES = ("float64", "float32")
 """Allowed dtypes of the stored signals (``--dtype``)."""
@@ -46,12 +46,9 @@ class SignalSpec:
 
 
 def plant_signals(config: Config, plant: Plant) -> dict[str, SignalSpec]:
-    """Every per-trial time series `plant` returns for `config`, by name (a 2-sample probe)."""
-    probe_trial = dataclasses.replace(config.trial, duration_s=1.0 / config.trial.control_rate_hz)
-    probe = run(dataclasses.replace(config, trial=probe_trial), ntrial=1, plant=plant, threads=1)
+    """Every per-trial time series `plant` returns for `config`, by name (as declared)."""
     specs = {}
-    for name, arr in {**probe.signals, **probe.extra}.items():
-        tail = arr.shape[2:]
+    for name, tail in signal_shapes(config, plant).items():
         third = () if not tail else (OWN_AXIS.get(name, "finger"),)
         specs[name] = SignalSpec(name=name, dims=("trial", "time", *third), tail=tail)
     return specs
