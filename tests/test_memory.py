@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import tracemalloc
 
+import numpy as np
 from conftest import make_config
 
 from ipms_mj import runner
 from ipms_mj.plants.base import BLOCK_STEPS
-from ipms_mj.runner import Plant
+from ipms_mj.runner import Plant, engine
 from ipms_mj.store import plant_signals
+from ipms_mj.store.zarrstore import TrialStore
 
 NTRIAL, NAGENT = 64, 4
 CFG = make_config("trial.duration_s=2", "analysis.steady_s=[1,2]", "analysis.transient_s=[0,1]")
@@ -49,3 +51,15 @@ def test_the_store_layout_is_declared_without_a_simulation(monkeypatch):
         specs = plant_signals(CFG, plant)
         assert specs["force"].tail == (NAGENT,) and specs["moment"].tail == ()
     assert "qpos" in specs and specs["task"].tail == (1,)
+
+
+def test_the_summary_pass_reads_a_chunk_in_pieces_with_the_same_numbers(tmp_path):
+    specs = plant_signals(CFG, Plant.IDEAL)
+    st = TrialStore.create(tmp_path / "t.zarr", config=CFG, seed=1, plant=Plant.IDEAL, ntrial=7,
+                           chunk_size=4, specs=specs, signals=("force",), dtype="float32")
+    engine.run_to_store(st, engine.RunSpec(CFG, 1, Plant.IDEAL, signals=("force",)))
+    whole, pieces = list(st.iter_marked("force")), list(st.iter_marked("force", piece=3))
+    assert [ids.tolist() for ids, _, _ in pieces] == [[0, 1, 2], [3], [4, 5, 6]]
+    for k in range(3):
+        np.testing.assert_array_equal(np.concatenate([p[k] for p in pieces]),
+                                      np.concatenate([w[k] for w in whole]))

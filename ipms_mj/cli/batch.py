@@ -182,6 +182,11 @@ def _stopped(err: Exception) -> str:
     return f"{getattr(err, 'filename', None) or 'writing the trials'}: {err.strerror or err}"
 
 
+SUMMARY_PIECE = 32
+"""Trials the summary pass casts to float64 and analyses at a time (its result does not
+depend on it): a 256-trial chunk of 23 s at 1 kHz in float64 is 188 MB, 32 trials 24 MB."""
+
+
 def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
                       progress: ProgressBar) -> dict:
     """summary.json of the store's trials, read one chunk at a time (memory: one chunk).
@@ -193,7 +198,7 @@ def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
 
     def counted():
         seen = 0
-        for chunk in zarr_store.iter_marked("force"):
+        for chunk in zarr_store.iter_marked("force", piece=SUMMARY_PIECE):
             yield chunk
             before, seen = seen, seen + len(chunk[0])
             progress(round(seen * per_trial) - round(before * per_trial))

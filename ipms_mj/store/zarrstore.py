@@ -215,15 +215,18 @@ class TrialStore:
             warnings.simplefilter("ignore", zarr.errors.ZarrUserWarning)
             zarr.consolidate_metadata(self.group.store)
 
-    def iter_marked(self, signal: str = "force", *, dtype: str | None = "float64"
+    def iter_marked(self, signal: str = "force", *, dtype: str | None = "float64",
+                    piece: int | None = None,
                     ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Stream one signal chunk by chunk, every trial, with its failure mark.
 
-        The input of `analysis.batch.summarize_trial_chunks` (memory: one chunk).
+        The input of `analysis.batch.summarize_trial_chunks` (memory: one chunk
+        as stored, and one piece cast to `dtype`).
 
         Args:
           signal: a stored signal.
           dtype: cast to it (None: as stored).
+          piece: yield at most this many trials at a time (None: a whole chunk).
 
         Yields:
           (trial_ids (k,), values (k, nstep, ...), failed (k,) bool) per chunk, in order.
@@ -234,10 +237,13 @@ class TrialStore:
         self.check_readable(signal)
         for index in range(self.nchunk):
             rows = slice(*self.bounds(index))
-            values = self.group[signal][rows]
-            yield (self.group["trial_index"][rows],
-                   values if dtype is None else values.astype(dtype, copy=False),
-                   np.asarray(self.group["failed"][rows], dtype=bool))
+            values, ids = self.group[signal][rows], self.group["trial_index"][rows]
+            failed = np.asarray(self.group["failed"][rows], dtype=bool)
+            step = piece or len(ids)
+            for a in range(0, len(ids), step):
+                part = values[a:a + step]
+                yield (ids[a:a + step], part if dtype is None else part.astype(dtype, copy=False),
+                       failed[a:a + step])
 
     def iter_chunks(self, signal: str = "force", *, dtype: str | None = "float64"
                     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
