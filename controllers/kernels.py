@@ -8,9 +8,10 @@ IEEE semantics), so a trial's numbers never depend on the other trials.
 
 Layout: an estimate or state is (2, ntrial, N), row 0 force (N), row 1 rate (N/s).
 The ``*_trial`` functions do one trial's arithmetic and allocate nothing: the
-batch functions loop over them, and both plants' loops call them on one
-trial's rows (as a batch of one): `ideal_steps` trial after trial, the
-apparatus's MuJoCo control callback from the physics threads.
+batch functions loop over them (`controllers.law.TeamController`, the
+readable reference), and the paper's law's step calls them on one trial's
+rows, as a batch of one (`controllers.law_consensus`), in whichever plant
+loop runs it (`controllers.ideal_loop`, the apparatus's MuJoCo callback).
 """
 
 from __future__ import annotations
@@ -169,62 +170,3 @@ def propagate(z_in, u, dt_s, z_out):
     """
     for row in range(u.shape[0]):
         propagate_trial(row, z_in, u, dt_s, z_out)
-
-
-@numba.njit(cache=True)
-def ideal_steps(start, gains, offset, matrix, bias, spread, dt_s, noise, state, prior, force,  # noqa: PLR0913, PLR0917 (compiled: positional)
-                rate, measured, estimate, estimate_rate, u, a_task, u_perp):
-    """Steps start .. start + B - 1 of the ideal plant's closed loop, trial after trial.
-
-    Per step: record the true state, measure, update and command
-    (`update_and_command_trial`), predict (`propagate_trial`), then step the
-    plant (`propagate_trial` plus the process noise). Each trial runs its
-    block of steps on its own rows copied into scratch of one trial (as the
-    apparatus's callback runs the same functions), reading its noise and
-    writing its samples in their trial-major order.
-
-    Args:
-      start: first step.
-      gains: (nstep, 2) Kalman gains.
-      offset: (nstep, k) the task variables' offsets (`LawParams.offsets`).
-      matrix: (2, N, N + k) command matrix.
-      bias: (ntrial, N) share bias, N/s^2.
-      spread: (N, k) `LawParams.spread`.
-      dt_s: control period, s.
-      noise: (ntrial, B, 3, N) noise of these steps: process noise on force (N)
-        and rate (N/s), measurement noise (N).
-      state: (2, ntrial, N) true [force (N), rate (N/s)], in and out.
-      prior: (2, ntrial, N) prior estimates, in and out.
-      force: (ntrial, nstep, N) out: true force at each step, N.
-      rate: (ntrial, nstep, N) out: true rate, N/s.
-      measured: (ntrial, nstep, N) out: measured force, N.
-      estimate: (ntrial, nstep, N) out: posterior force estimate, N.
-      estimate_rate: (ntrial, nstep, N) out: posterior rate estimate, N/s.
-      u: (ntrial, nstep, N) out: commands, N/s^2.
-      a_task: (ntrial, nstep) out: first task variable's commands, N/s^2.
-      u_perp: (ntrial, nstep, N) out: consensus commands, N/s^2.
-    """
-    ntrial, n = state.shape[1], state.shape[2]
-    tasks = np.empty(offset.shape[1])
-    z, pri, post = np.empty((2, 1, n)), np.empty((2, 1, n)), np.empty((2, 1, n))
-    meas, cmd, perp, task = np.empty((1, n)), np.empty((1, n)), np.empty((1, n)), np.empty(1)
-    for row in range(ntrial):
-        bias_row = bias[row:row + 1]
-        z[:, 0], pri[:, 0] = state[:, row], prior[:, row]
-        for j in range(noise.shape[1]):
-            k = start + j
-            for i in range(n):
-                force[row, k, i], rate[row, k, i] = z[0, 0, i], z[1, 0, i]
-                meas[0, i] = z[0, 0, i] + noise[row, j, 2, i]
-                measured[row, k, i] = meas[0, i]
-            update_and_command_trial(0, meas, pri, gains[k, 0], gains[k, 1], matrix, bias_row,
-                                     offset[k], spread, tasks, post, cmd, task, perp)
-            propagate_trial(0, post, cmd, dt_s, pri)
-            propagate_trial(0, z, cmd, dt_s, z)
-            for i in range(n):
-                z[0, 0, i] += noise[row, j, 0, i]
-                z[1, 0, i] += noise[row, j, 1, i]
-                estimate[row, k, i], estimate_rate[row, k, i] = post[0, 0, i], post[1, 0, i]
-                u[row, k, i], u_perp[row, k, i] = cmd[0, i], perp[0, i]
-            a_task[row, k] = task[0]
-        state[:, row], prior[:, row] = z[:, 0], pri[:, 0]

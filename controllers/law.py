@@ -13,12 +13,11 @@ target; J u_cons = 0, so the consensus moves only null(J). For J = 1_N^T
 (`task_space.law_rows`, `task_space.consensus_laplacian`).
 
 `LawParams` holds what the law needs of a configuration. The arithmetic is
-in `controllers.kernels`, which knows nothing of how forces arise: the plants'
-compiled loops call those functions directly (the ideal plant's
-`kernels.ideal_steps`, the apparatus's MuJoCo control callback), trial by
-trial. `TeamController` is the same law one step at a time from Python, on
-the time-major `StepLog`: the reference the tests check the kernels and the
-theorems with.
+in `controllers.kernels`, which knows nothing of how forces arise; the
+paper's law on the law protocol (`controllers.law_consensus`) runs it in
+both plants' compiled loops, trial by trial. `TeamController` is the same
+law one step at a time from Python, on the time-major `StepLog`: the
+reference the tests check the compiled law and the theorems with.
 
 Layout: an estimate or state is (2, ntrial, N): row 0 force (N), row 1 rate
 (N/s).

@@ -10,9 +10,11 @@ import pytest
 from conftest import make_config
 
 from controllers import laws
+from controllers.law import StepLog, TeamController
 from controllers.protocol import Built, Law, Signal
 from ipms_mj import cli, runner
 from ipms_mj.analysis import ucm
+from ipms_mj.config import law_params
 from ipms_mj.runner import Plant
 
 SHORT = ("trial.duration_s=0.2", "trial.control_rate_hz=200")
@@ -113,3 +115,21 @@ def test_a_bad_law_kind_is_one_line_and_exit_2(capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines == ["ipms-mj simulate: error: law.kind: must be one of consensus, independent, "
                      "got 'nope'"]
+
+
+def test_the_compiled_consensus_step_equals_the_numpy_oracle():
+    """`TeamController` (the readable reference) on the plant's measurements gives its numbers.
+
+    Same arithmetic in the same order (the kernels' trial functions), so equal bits.
+    """
+    cfg = make_config(*SHORT)
+    trials = runner.run(cfg, ntrial=3, seed=4)
+    team = TeamController(law_params(cfg), trials.shares)
+    nstep = cfg.trial.nstep
+    log = StepLog.empty(nstep, 3, cfg.nagent)
+    for k in range(nstep):
+        team.step(k, np.ascontiguousarray(trials.measured[:, k]), log)
+    np.testing.assert_array_equal(log.estimate[:, 0].swapaxes(0, 1), trials.estimate)
+    np.testing.assert_array_equal(log.estimate[:, 1].swapaxes(0, 1), trials.extra["estimate_rate"])
+    np.testing.assert_array_equal(log.u.swapaxes(0, 1), trials.u)
+    np.testing.assert_array_equal(log.u_perp.swapaxes(0, 1), trials.u_perp)

@@ -29,7 +29,9 @@ def test_controllers_import_neither_mujoco_nor_ipms_mj():
     loaded = _loaded_after("controllers.law, controllers.graphs, controllers.consensus, "
                            "controllers.estimation, controllers.task_level, controllers.checks, "
                            "controllers.settings, controllers.shares, controllers.task_space, "
-                           "controllers.feasible, controllers.beam, controllers.beam_observer",
+                           "controllers.feasible, controllers.beam, controllers.beam_observer, "
+                           "controllers.protocol, controllers.laws, controllers.law_consensus, "
+                           "controllers.law_independent, controllers.ideal_loop",
                            "m.split('.')[0] in ('mujoco', 'ipms_mj')")
     assert loaded == "[]", loaded
 

@@ -2,7 +2,7 @@
 
 A mode's state is X = [x (force N, rate N/s), p (prior estimate of both)];
 with the step's Kalman gain K_k (2,), command row g (2,) and input c_k
-(N/s^2), one control step of `controllers.kernels.ideal_steps` is, exactly,
+(N/s^2), one control step of `controllers.ideal_loop.ideal_steps` is, exactly,
 
     e = p + K_k (x0 + v - p0)          (measurement update, v ~ N(0, R))
     u = g . e + c_k                    (the command held over the step)
