@@ -44,6 +44,11 @@ the allocator reuses it afterwards). JSON keys are stable:
 - apparatus_closed_over_replay: the apparatus's target (>= 0.85): the closed
   loop over that replay (median over the same pairs), the same physics with
   and without the controller, noise and recording, so what they alone cost.
+- apparatus_closed_over_rollout: for users who would reach for MuJoCo's own
+  `mujoco.rollout`: that rollout stepping the same model from the closed
+  loop's start with the closed loop's own controls (one per physics step),
+  with as many MjData (threads) as --threads, over the closed loop (median
+  over the same pairs); above 1 the closed loop, controller included, is ahead.
 - apparatus_timers_slowdown: the open loop with the profiling timers that
   the MuJoCo Python bindings install by default, over the same without
   (median over the same pairs): what `timers_off` saves.
@@ -90,6 +95,7 @@ import argparse
 import contextlib
 import io
 import json
+import os
 import platform
 import tempfile
 import time
@@ -99,6 +105,7 @@ from pathlib import Path
 import mujoco.batch
 import numpy as np
 from bench_store import bench_dask, bench_memory, bench_store  # scripts/, beside this file
+from mujoco import rollout
 
 from ipms_mj import analysis, cli, runner, theory
 from ipms_mj import compare as compare_mod
@@ -235,6 +242,19 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
         replay(batch, commands, nsub, BLOCK_STEPS)
         return qpos
 
+    rollout_control = np.repeat(commands[:, 1:], nsub, axis=1)  # period k: sample k + 1's
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    start_data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, start_data, model.key("home").id)
+    start_state = np.empty((ntrial, mujoco.mj_stateSize(model, spec)))
+    for row in range(ntrial):
+        start_data.qpos[:] = closed.qpos[row, 0]
+        mujoco.mj_getState(model, start_data, start_state[row], spec)
+    datas = [mujoco.MjData(model) for _ in range(threads or os.cpu_count() or 1)]
+
+    def rolled():
+        return rollout.rollout(model, datas, start_state, rollout_control)
+
     def timed(fn: Callable[[], object]) -> float:
         start = time.perf_counter()
         fn()
@@ -246,8 +266,10 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
     open_loop()
     if not np.array_equal(replayed(), closed.qpos[:, -1]):
         raise RuntimeError("the replayed commands did not reproduce the closed loop")
+    rolled()
     times = np.array([[timed(open_loop), timed(closed_loop), timed(replayed),
-                       timed(lambda: open_loop(timers=True))] for _ in range(max(repeat, 5))])
+                       timed(lambda: open_loop(timers=True)), timed(rolled)]
+                      for _ in range(max(repeat, 5))])
     open_s, closed_s = np.median(times[:, :2], axis=0)
     ratios = times[:, 0] / times[:, 1]
     out = {"apparatus_closed_steps_per_s": physics_steps / closed_s,
@@ -257,6 +279,7 @@ def bench_apparatus(cfg: config_mod.Config, ntrial: int, repeat: int, threads: i
            "apparatus_closed_over_open_max": float(ratios.max()),
            "apparatus_replay_over_open": float(np.median(times[:, 0] / times[:, 2])),
            "apparatus_closed_over_replay": float(np.median(times[:, 2] / times[:, 1])),
+           "apparatus_closed_over_rollout": float(np.median(times[:, 4] / times[:, 1])),
            "apparatus_timers_slowdown": float(np.median(times[:, 3] / times[:, 0]))}
     if full_size:
         start = time.perf_counter()

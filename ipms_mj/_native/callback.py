@@ -171,7 +171,7 @@ def _sample(m, d, ctx, row, k):
     sample = row * nstep + k  # trial-major records: this trial's samples are contiguous
     measured = _f64s(ctx.measured, sample * n, n)
     u = _f64s(ctx.u, sample * n, (1, n))
-    beam = np.zeros(2)
+    beam = _f64s(ctx.beam_measured, 2 * row, 2)  # zeros without beam feedback
     if ctx.beam_feedback:
         _beam(d, ctx, row, beam)
     contact = _record(d, ctx, sample, _sensors(m, d, ctx, row, k), command)

@@ -34,6 +34,7 @@ _FIELDS = (  # (name, kind, meaning): `Struct`
     ("nsig", "i", "signals the law writes (`protocol.Built.signals`)"),
     ("nout", "i", "values the law writes per step (the signals' widths summed)"),
     ("nstate", "i", "per-trial state of the law"),
+    ("beam_measured", "a", "(ntrial, 2) scratch: the measured beam angle (rad) and rate (rad/s)"),
     ("nconst", "i", "size of the law's const"),
     ("law_const", "a", "(m,) the law's `protocol.Built.const`"),
     ("law_state", "a", "(ntrial, nstate) each trial's law state"),

@@ -268,7 +268,7 @@ class ApparatusPlant:
                   "law_out": np.zeros((ntrial, max(int(widths.sum()), 1))),
                   "law_records": np.array([rec.ctypes.data if rec.shape[0] else 0
                                            for rec in records], dtype=np.int64),
-                  "law_widths": widths, "tare": tare,
+                  "law_widths": widths, "tare": tare, "beam_measured": np.zeros((ntrial, 2)),
                   "command": np.zeros((ntrial, 2, n)), "noise": np.zeros((ntrial, 3, n)),
                   "sensors": sensors, "pad_adr": ids.pad_force_adr, "act_id": ids.actuator_id,
                   "next_k": np.zeros(ntrial, dtype=np.int64),
