@@ -5,6 +5,7 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
+import pytest
 from conftest import make_config
 
 from ipms_mj import runner
@@ -63,3 +64,24 @@ def test_the_summary_pass_reads_a_chunk_in_pieces_with_the_same_numbers(tmp_path
     for k in range(3):
         np.testing.assert_array_equal(np.concatenate([p[k] for p in pieces]),
                                       np.concatenate([w[k] for w in whole]))
+
+
+@pytest.mark.parametrize("plant", [Plant.IDEAL, Plant.APPARATUS])
+@pytest.mark.parametrize("signals", [("force",), ("u_par", "moment"), ("rate", "estimate")])
+def test_signals_asked_for_are_those_of_the_whole_run_and_the_others_nan(plant, signals):
+    cfg = make_config("trial.duration_s=0.2", "trial.control_rate_hz=200",
+                      "apparatus.condition=moving")
+    whole = runner.run(cfg, ntrial=3, seed=2, plant=plant, chunk_size=2, threads=1)
+    part = runner.run(cfg, ntrial=3, seed=2, plant=plant, chunk_size=2, threads=1,
+                      signals=signals)
+    computed = runner.held(cfg, signals)  # those asked for and what they are made of
+    for name in set(signals) | (computed & set(part.signals)):
+        np.testing.assert_array_equal(part.arrays()[name], whole.arrays()[name], err_msg=name)
+    for name, arr in part.signals.items():
+        assert name in computed or np.isnan(arr).all(), name
+    assert set(part.extra) == set(signals) - set(part.signals)
+
+
+def test_a_signal_the_plant_does_not_return_is_refused():
+    with pytest.raises(ValueError, match=r"signals: must be among force, .*got \['qpos'\]"):
+        runner.run(CFG, signals=("force", "qpos"))

@@ -120,8 +120,20 @@ def _sensors(m, d, ctx, row, k):
     return numba.carray(sensors, ctx.nsensordata)
 
 
+RECORDS = ("measured", "u", "contact_force", "force", "actuator_force", "rate", "beam_angle",
+           "qpos")
+"""The plant's records the callback writes; bit i of the context's ``held`` says whether
+RECORDS[i] is held for every sample (else its field points to one row a trial, scratch)."""
+
+
+@numba.njit(inline="always")
+def _at(ctx, bit, row, sample):
+    """The row of record RECORDS[bit] that sample `sample` of trial row `row` is written to."""
+    return sample if (ctx.held >> bit) & 1 else row
+
+
 @numba.njit
-def _record(d, ctx, sample, sensors, command):
+def _record(d, ctx, row, sample, sensors, command):  # noqa: PLR0917 (compiled: positional)
     """Record a sample (row `sample` of the trial-major records): pad forces, beam, joints, command.
 
     Returns:
@@ -129,18 +141,18 @@ def _record(d, ctx, sample, sensors, command):
     """
     n, nq = ctx.nagent, ctx.nq
     pad = _i64s(ctx.pad_adr, 0, n)
-    contact = _f64s(ctx.contact_force, sample * n, n)
-    actuator = _f64s(ctx.actuator_force, sample * n, n)
-    rate = _f64s(ctx.rate, sample * n, n)
+    contact = _f64s(ctx.contact_force, _at(ctx, 2, row, sample) * n, n)
+    actuator = _f64s(ctx.actuator_force, _at(ctx, 4, row, sample) * n, n)
+    rate = _f64s(ctx.rate, _at(ctx, 5, row, sample) * n, n)
     for i in range(n):
         contact[i] = sensors[pad[i]]
         actuator[i] = command[0, 0, i]
         rate[i] = command[1, 0, i]
     # a position-stage sensor, current at t_k in the simulation's own sensordata
     own = numba.carray(f64_field(d, _SENSORDATA), ctx.nsensordata)
-    _f64s(ctx.beam_angle, sample, 1)[0] = own[ctx.beam_adr]
+    _f64s(ctx.beam_angle, _at(ctx, 6, row, sample), 1)[0] = own[ctx.beam_adr]
     qpos = numba.carray(f64_field(d, _QPOS), nq)
-    qpos_rec = _f64s(ctx.qpos, sample * nq, nq)
+    qpos_rec = _f64s(ctx.qpos, _at(ctx, 7, row, sample) * nq, nq)
     for i in range(nq):
         qpos_rec[i] = qpos[i]
     return contact
@@ -169,13 +181,13 @@ def _sample(m, d, ctx, row, k):
         generator = _i64s(ctx.generators, ziggurat.NADDRESSES * row, ziggurat.NADDRESSES)
         noise.step_noise(generator, _f64s(ctx.scale, 0, 4), drawn)
     sample = row * nstep + k  # trial-major records: this trial's samples are contiguous
-    measured = _f64s(ctx.measured, sample * n, n)
-    u = _f64s(ctx.u, sample * n, (1, n))
+    measured = _f64s(ctx.measured, _at(ctx, 0, row, sample) * n, n)
+    u = _f64s(ctx.u, _at(ctx, 1, row, sample) * n, (1, n))
     beam = _f64s(ctx.beam_measured, 2 * row, 2)  # zeros without beam feedback
     if ctx.beam_feedback:
         _beam(d, ctx, row, beam)
-    contact = _record(d, ctx, sample, _sensors(m, d, ctx, row, k), command)
-    force = _f64s(ctx.force, sample * n, n)
+    contact = _record(d, ctx, row, sample, _sensors(m, d, ctx, row, k), command)
+    force = _f64s(ctx.force, _at(ctx, 3, row, sample) * n, n)
     for i in range(n):
         force[i] = contact[i] - tare[i]
         measured[i] = force[i] + drawn[2, i]

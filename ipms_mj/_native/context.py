@@ -35,6 +35,7 @@ _FIELDS = (  # (name, kind, meaning): `Struct`
     ("nout", "i", "values the law writes per step (the signals' widths summed)"),
     ("nstate", "i", "per-trial state of the law"),
     ("beam_measured", "a", "(ntrial, 2) scratch: the measured beam angle (rad) and rate (rad/s)"),
+    ("held", "i", "bit i: callback.RECORDS[i] is held for every sample (else one row a trial)"),
     ("nconst", "i", "size of the law's const"),
     ("law_const", "a", "(m,) the law's `protocol.Built.const`"),
     ("law_state", "a", "(ntrial, nstate) each trial's law state"),

@@ -175,8 +175,7 @@ class ApparatusPlant:
     def empty(self, ntrial: int, names: Collection[str] | None = None) -> dict[str, np.ndarray]:
         """The `base.COMMON` arrays, the apparatus's own (`simulate`), all uninitialised.
 
-        `names`: only these and the plant's records the callback writes
-        (`_CALLBACK_RECORDS`); None: all.
+        `names`: only these (None: all).
         """
         nstep, n = self.law.nstep, self.law.nagent
         shapes = {name: arr.shape[1:] for name, arr in base.common_arrays(0, nstep, n).items()}
@@ -184,8 +183,7 @@ class ApparatusPlant:
                       qpos=(nstep, self.model.nq))
         for name, arr in base.law_arrays(self.built.signals, 0, nstep, n).items():
             shapes.setdefault(name, arr.shape[1:])
-        return base.chosen(shapes, ntrial, None if names is None
-                           else {*names, *_CALLBACK_RECORDS})
+        return base.chosen(shapes, ntrial, names)
 
     def simulate(self, shares: np.ndarray, noise: Noise, *,  # noqa: PLR0913
                  progress: Callable[[int], None] | None = None,
@@ -279,14 +277,13 @@ class ApparatusPlant:
         ctx.point(**{name: np.ascontiguousarray(arr, dtype=np.int64 if arr.dtype.kind in "iu"
                                                 else np.float64)
                      for name, arr in inputs.items()})
-        ctx.point(**{name: arrays[name] for name in _CALLBACK_RECORDS})  # written in place
+        shapes = {name: arr.shape[2:] for name, arr in self.empty(0).items()}
+        ctx.set(held=sum(1 << i for i, name in enumerate(callback.RECORDS) if name in arrays))
+        ctx.point(**{name: arrays[name] if name in arrays  # written in place
+                     else np.zeros((ntrial, *shapes[name]))  # scratch: one row a trial
+                     for name in callback.RECORDS})
         ctx.keep(records)  # the law's records, by address
         return ctx
-
-
-_CALLBACK_RECORDS = ("measured", "u", "contact_force", "force", "actuator_force", "rate",
-                     "beam_angle", "qpos")
-"""The plant's records the callback writes through the context's fields."""
 
 
 class _Warnings:

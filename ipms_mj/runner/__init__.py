@@ -95,7 +95,7 @@ def run(
     """
     simulator = _plant(config, ntrial=ntrial, seed=seed, plant=plant, chunk_size=chunk_size,
                        threads=threads)
-    names = held(config, signals)
+    names = held(config, signals, simulator)
     whole = simulator.empty(ntrial, names)  # each chunk's plant writes its rows in place
     parts = [(ids, shares, chunk.failed_at, chunk.messages)
              for ids, shares, chunk in _simulated(
@@ -138,15 +138,25 @@ def iter_chunks(
                        threads=threads)
     chunks = _simulated(config, simulator, seed=seed,
                         trials=range(first_trial, first_trial + ntrial), chunk_size=chunk_size,
-                        progress=progress, whole=None, names=held(config, signals))
+                        progress=progress, whole=None, names=held(config, signals, simulator))
     return (_trials(config, ids, shares, chunk, signals) for ids, shares, chunk in chunks)
 
 
-def held(config: Config, signals: Collection[str] | None) -> set[str] | None:
-    """The plant's arrays a run computes and holds to give `signals` (None: all)."""
+def held(config: Config, signals: Collection[str] | None,
+         simulator: base.PlantProtocol | None = None) -> set[str] | None:
+    """The plant's arrays a run computes and holds to give `signals` (None: all).
+
+    Raises:
+      ValueError: naming a signal `simulator` (if given) does not return.
+    """
     if signals is None:
         return None
     names = set(signals)
+    if simulator is not None:
+        known = _shapes(config, simulator)
+        unknown = sorted(names - set(known))
+        if unknown:
+            raise ValueError(f"signals: must be among {', '.join(known)}, got {unknown}")
     if "u_par" in names:  # u_task = J^+ a_r: a_task 1 for one task variable, else u - u_perp
         names |= {"a_task"} if len(config.task_jacobian()) == 1 else {"u", "u_perp"}
     if names & set(TASK_SIGNALS):
@@ -162,7 +172,12 @@ def signal_shapes(config: Config, plant: Plant) -> dict[str, tuple[int, ...]]:
     Raises:
       ConfigError: if the config cannot run on the plant.
     """
-    arrays = PLANTS[plant].from_config(config, threads=1).empty(0)
+    return _shapes(config, PLANTS[plant].from_config(config, threads=1))
+
+
+def _shapes(config: Config, simulator: base.PlantProtocol) -> dict[str, tuple[int, ...]]:
+    """`signal_shapes` of a built plant."""
+    arrays = simulator.empty(0)
     n = config.nagent
     shapes = {name: (n,) for name in AGENT_SIGNALS}
     shapes.update({name: arr.shape[2:] for name, arr in arrays.items() if name not in base.COMMON})
