@@ -80,7 +80,7 @@ def batch(args: argparse.Namespace) -> int:
     out = run_output.start(args)  # first: --rrd may point into it
     rrd = None if args.rrd is None else checked_rrd(args.rrd)
     live = live_view(args, rrd)
-    specs = store.plant_signals(cfg, args.plant)  # a 2-sample trial: also checks the plant
+    specs = store.plant_signals(cfg, args.plant)  # as declared: also checks the plant
     try:
         signals = store.choose_signals(specs, args.signals)
     except ValueError as err:
@@ -98,7 +98,8 @@ def batch(args: argparse.Namespace) -> int:
         raise InputError(str(err)) from None
     run_output.clear_earlier(args)
     progress = run_progress(cfg, args, args.trials)
-    spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads)
+    spec = engine.RunSpec(cfg, args.seed, args.plant, args.threads,
+                          None if args.signals is None else signals)
     start = time.perf_counter()
     try:
         with engine.dask_client(args.workers, args.scheduler) as client:
@@ -143,6 +144,11 @@ def _stopped(err: Exception) -> str:
     return f"{getattr(err, 'filename', None) or 'writing the trials'}: {err.strerror or err}"
 
 
+SUMMARY_PIECE = 32
+"""Trials the summary pass casts to float64 and analyses at a time (its result does not
+depend on it): a 256-trial chunk of 23 s at 1 kHz in float64 is 188 MB, 32 trials 24 MB."""
+
+
 def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
                       progress: ProgressBar) -> dict:
     """summary.json of the store's trials, read one chunk at a time (memory: one chunk).
@@ -154,7 +160,7 @@ def _streamed_summary(zarr_store: store.TrialStore, cfg: config_mod.Config,
 
     def counted():
         seen = 0
-        for chunk in zarr_store.iter_marked("force"):
+        for chunk in zarr_store.iter_marked("force", piece=SUMMARY_PIECE):
             yield chunk
             before, seen = seen, seen + len(chunk[0])
             progress(round(seen * per_trial) - round(before * per_trial))
