@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
-from controllers import checks, law_consensus, law_independent
+from controllers import checks, law_central, law_consensus, law_independent
 from controllers.protocol import Law
 
 DEFAULT = "consensus"
@@ -28,6 +28,7 @@ def register(law: Law) -> Law:
 
 register(law_consensus.LAW)
 register(law_independent.LAW)
+register(law_central.LAW)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,7 +39,8 @@ class LawConfig:
       kind: a registered law (`LAWS`): "consensus" (default) the paper's law
         (model.md section 5); "independent" each finger tracks its share of
         the target with its own Kalman filter and LQR, knowing nothing of the
-        others (the no-synergy null model).
+        others (the no-synergy null model); "central" one Kalman filter over
+        all fingers and one LQR on the task variables (`controllers.law_central`).
     """
 
     SECTION: ClassVar[str] = "law"

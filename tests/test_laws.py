@@ -114,7 +114,7 @@ def test_a_bad_law_kind_is_one_line_and_exit_2(capsys):
     assert cli.main(["simulate", "--set", "law.kind=nope"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines == ["ipms-mj simulate: error: law.kind: must be one of consensus, independent, "
-                     "got 'nope'"]
+                     "central, got 'nope'"]
 
 
 def test_the_compiled_consensus_step_equals_the_numpy_oracle():
