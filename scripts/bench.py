@@ -64,6 +64,9 @@ the allocator reuses it afterwards). JSON keys are stable:
   simulation, and counted in ideal_batch_s); predict_cold_s: the same with
   every cache cleared (the gain recursion, the config's setup and the share
   sampler's sample).
+- central_over_consensus_batch: ideal batch seconds of ``law.kind = central``
+  over ``consensus`` (the default), same trials and seed, runs alternating,
+  each after a warm-up (target <= 2).
 - predict_over_ideal_batch: predict_s / ideal_batch_s (target <= 0.05).
 - sweep_point_s: one point of ``ipms-mj sweep`` (a `compare` of 5 trials of
   the full duration, both plants and their analyses), s.
@@ -163,6 +166,14 @@ def bench_ideal(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, f
     batch_s, noise_s = _best(batch, repeat), _best(draw, repeat)
     return {"ideal_batch_s": batch_s, "noise_draw_s": noise_s,
             "ideal_over_noise": batch_s / noise_s}
+
+
+def bench_laws(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
+    """Ideal batch time of the central law over the paper's, same trials."""
+    central = config_mod.from_dict({"law": {"kind": "central"}}, cfg)
+    best = _best_interleaved({kind: lambda c=c: runner.run(c, ntrial=ntrial, seed=1)
+                              for kind, c in (("consensus", cfg), ("central", central))}, repeat)
+    return {"central_over_consensus_batch": best["central"] / best["consensus"]}
 
 
 def bench_analysis(cfg: config_mod.Config, ntrial: int, repeat: int) -> dict[str, float]:
@@ -326,9 +337,9 @@ def main() -> None:
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     parser.add_argument("--threads", type=int, default=0,
                         help="MuJoCo batch threads (0: all cores)")
-    parser.add_argument("--only", choices=("predict", "store", "memory", "dask", "fit"),
+    parser.add_argument("--only", choices=("predict", "store", "memory", "dask", "fit", "laws"),
                         help="run only this group of figures: predict (with ideal_batch_s), "
-                             "or store, memory, dask (scripts/bench_store.py), or fit")
+                             "or store, memory, dask (scripts/bench_store.py), fit, or laws")
     args = parser.parse_args()
     ntrial, duration = (20, 5.0) if args.quick else (182, 23.0)
     assignments = [f"trial.duration_s={duration}", "trial.control_rate_hz=1000.0"]
@@ -340,7 +351,8 @@ def main() -> None:
     groups = {"store": lambda: bench_store(cfg, ntrial),
               "memory": lambda: bench_memory(assignments, 2000 if args.quick else
                                              PEAK_RSS_TRIALS, duration),
-              "dask": lambda: bench_dask(cfg, ntrial), "fit": lambda: bench_fit(cfg, ntrial)}
+              "dask": lambda: bench_dask(cfg, ntrial), "fit": lambda: bench_fit(cfg, ntrial),
+              "laws": lambda: bench_laws(cfg, ntrial, args.repeat)}
     if args.only in groups:
         results.update(groups[args.only]())
         _report(results, args.json)
