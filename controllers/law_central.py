@@ -41,6 +41,7 @@ import scipy.linalg
 
 from controllers import checks
 from controllers.law import LawParams
+from controllers.linear import Linear, kalman_feedback
 from controllers.protocol import Built, Law, Offer, Signal
 
 SIGNALS = (
@@ -153,5 +154,12 @@ def build(params: LawParams, settings: Settings, offer: Offer) -> Built:  # noqa
     return Built(np.ascontiguousarray(const, dtype=float), 3 * n, initial, SIGNALS)
 
 
+def linear(params: LawParams, settings: Settings) -> Linear:
+    """The commands u = K_y y* - K [yhat, ydothat] on the joint filter (`controllers.linear`)."""
+    n, k = params.nagent, gain(params, settings)
+    return kalman_feedback(params, -k[:, :n], -k[:, n:], lambda shares: np.broadcast_to(
+        goal(params, shares[None])[0] @ k[:, :n].T, (params.nstep, n)))
+
+
 LAW = Law("central", Settings, SIGNALS, build, step,
-          "one Kalman filter over all fingers and one LQR on the task variables J y")
+          "one Kalman filter over all fingers and one LQR on the task variables J y", linear)

@@ -23,6 +23,7 @@ import numpy as np
 from controllers import kernels
 from controllers.beam_observer import NSTATE, PACKED
 from controllers.law import LawParams
+from controllers.linear import Linear, kalman_feedback
 from controllers.protocol import Built, Law, Offer, Signal
 
 SIGNALS = (
@@ -117,6 +118,20 @@ def build(params: LawParams, settings: Settings, offer: Offer) -> Built:  # noqa
     return Built(np.ascontiguousarray(const), end, initial, signals)
 
 
+def linear(params: LawParams, settings: Settings) -> Linear:  # noqa: ARG001 (none)
+    """The commands u = spread a_r + u_cons on the ideal plant (no beam), `controllers.linear`.
+
+    With `LawParams.command_matrix` M: v = M[0]^T yhat + M[1]^T ydothat,
+    u_cons = v[:N] + bias(s), a_r = v[N:] + offset_k, u = spread a_r + u_cons.
+    """
+    n, mat, spread = params.nagent, params.command_matrix(), params.spread
+    w0 = mat[0][:, :n].T + spread @ mat[0][:, n:].T
+    w1 = mat[1][:, :n].T + spread @ mat[1][:, n:].T
+    offsets = params.offsets() @ spread.T
+    return kalman_feedback(params, w0, w1, lambda shares: offsets + params.share_bias(
+        shares[None])[0])
+
+
 LAW = Law("consensus", Settings, SIGNALS, build, step,
           "the paper's law: own Kalman filter, task-level command on the team's estimates, "
-          "consensus in null(J)")
+          "consensus in null(J)", linear)

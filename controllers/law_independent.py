@@ -24,6 +24,7 @@ import numba
 import numpy as np
 
 from controllers.law import LawParams
+from controllers.linear import Linear, kalman_feedback
 from controllers.protocol import Built, Law, Offer, Signal
 
 SIGNALS = (
@@ -68,5 +69,14 @@ def build(params: LawParams, settings: Settings, offer: Offer) -> Built:  # noqa
     return Built(np.ascontiguousarray(const, dtype=float), 3 * n, initial, SIGNALS)
 
 
+def linear(params: LawParams, settings: Settings) -> Linear:  # noqa: ARG001 (none)
+    """The commands u = f0 yhat + f1 ydothat + N s offset_k, finger by finger (`linear`)."""
+    n, task = params.nagent, params.task
+    eye = np.eye(n)
+    return kalman_feedback(params, task.feedback[0] * eye, task.feedback[1] * eye,
+                           lambda shares: np.outer(task.offset, n * shares))
+
+
 LAW = Law("independent", Settings, SIGNALS, build, step,
-          "each finger's own Kalman filter and LQR on its share of the target; no coordination")
+          "each finger's own Kalman filter and LQR on its share of the target; no coordination",
+          linear)

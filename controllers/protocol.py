@@ -114,6 +114,8 @@ class Law:
       build: (params, settings, offer) -> `Built`.
       step: the step (module docstring), compiled or plain Python.
       doc: one line: what the law is.
+      linear: (params, settings) -> `controllers.linear.Linear`, the law's
+        closed-loop matrices for predict; None: not linear (predict refuses it).
     """
 
     name: str
@@ -122,6 +124,7 @@ class Law:
     build: Callable[[LawParams, Any, Offer], Built]
     step: Callable[..., None]
     doc: str
+    linear: Callable[[LawParams, Any], Any] | None = None
 
 
 def compiled(step: Callable[..., None]) -> bool:

@@ -31,7 +31,8 @@ def test_controllers_import_neither_mujoco_nor_ipms_mj():
                            "controllers.settings, controllers.shares, controllers.task_space, "
                            "controllers.feasible, controllers.beam, controllers.beam_observer, "
                            "controllers.protocol, controllers.laws, controllers.law_consensus, "
-                           "controllers.law_independent, controllers.ideal_loop",
+                           "controllers.law_independent, controllers.ideal_loop, "
+                           "controllers.law_central, controllers.linear",
                            "m.split('.')[0] in ('mujoco', 'ipms_mj')")
     assert loaded == "[]", loaded
 

@@ -6,9 +6,11 @@ import numpy as np
 
 from ipms_mj.analysis.pca import pca_from_covariance
 from ipms_mj.analysis.ucm import fisher_z, subspaces, synergy_index, ucm_from_covariance
-from ipms_mj.config import Config, ConfigError
+from ipms_mj.config import Config, ConfigError, law_params
 from ipms_mj.theory import sampling
+from ipms_mj.theory.full_state import full_moments
 from ipms_mj.theory.mode_moments import class_moments
+from ipms_mj.theory.modes import decompose
 from ipms_mj.theory.moments import expected_covariances, team_error, window_moments
 from ipms_mj.theory.setup import loop_setup
 from ipms_mj.theory.share_moments import share_moments
@@ -21,6 +23,13 @@ EXACT = {
     "sampling_sd": "delta method on a window grid, leading order in 1/K (docs/theory.md)",
 }
 """Which numbers are exact expectations and which approximations (docs/theory.md)."""
+EXACT_FULL = {
+    "exact": ["rmse.mean_square", "ucm.*.v_ucm", "ucm.*.v_ort", "ucm.*.v_tot",
+              "estimates.c_m", "covariances.*"],
+    "plug_in": ["ucm.*.dv", "ucm.*.dvz", "pca.*", "rmse.root_mean_square"],
+    "path": "full state (theory.full_state): unfiltered forces, no sampling SDs",
+}
+"""The same for the full-state path."""
 
 
 def predict(config: Config, *, ntrial: int) -> dict:
@@ -44,6 +53,8 @@ def predict(config: Config, *, ntrial: int) -> dict:
     """
     if ntrial < 2:
         raise ConfigError(f"--trials: must be an integer >= 2, got {ntrial}")
+    if not _modes_apply(config):
+        return predict_full(config, ntrial=ntrial)
     settings = config.analysis
     setup = loop_setup(config)
     modes, window = setup.modes, setup.window
@@ -82,6 +93,56 @@ def predict(config: Config, *, ntrial: int) -> dict:
                        "laplacian_eigenvalues": modes.eigenvalues.tolist(),
                        "shares": "fixed" if config.shares.fixed else "sampled"}
     return out
+
+
+def _modes_apply(config: Config) -> bool:
+    """Whether the Laplacian's modes cover `config` (the paper's law, a task they diagonalise)."""
+    if config.law.kind != "consensus":
+        return False
+    try:
+        decompose(law_params(config))
+    except ConfigError:
+        return False
+    return True
+
+
+def predict_full(config: Config, *, ntrial: int) -> dict:
+    """`predict` by the full-state path (`theory.full_state`): every linear law, every task.
+
+    The same keys but ``sampling_sd`` (None: not derived on this path) and
+    the RMSE's gamma-law numbers.
+
+    Raises:
+      ConfigError: for a nonlinear law, a filter on, or windows outside the record.
+    """
+    fm = full_moments(config)
+    agents = fm.expected(ntrial)
+    n = fm.mean.shape[1]
+    sub = subspaces(n)
+    ucm = {}
+    for key in ("across_trials", "pooled", "trial_means"):
+        cov = agents[key]
+        res = None if _no_variance(cov) else ucm_from_covariance(cov, sub)
+        ucm[key] = {name: None if res is None else _finite(getattr(res, name))
+                    for name in ("v_ucm", "v_ort", "v_tot", "dv", "dvz")}
+    pcs = {}
+    for key in ("pooled", "trial_means"):
+        pcs[key], _ = _pca(agents[key], np.zeros((n * n, n * n)))
+    team = config.analysis.team_output.value
+    scale, target = ((1.0 / n, config.task.target_force_n) if team == "average"
+                     else (1.0, n * config.task.target_force_n))
+    err = scale * fm.mean.sum(axis=1) - target
+    var = scale**2 * fm.sample_cov().sum(axis=(1, 2))
+    mean_square = float(np.mean(err**2 + var))
+    return {"n_trials": ntrial,
+            "rmse": {"mean_square": mean_square, "root_mean_square": float(np.sqrt(mean_square))},
+            "pca": {**pcs["pooled"], "trial_means": pcs["trial_means"]}, "ucm": ucm,
+            "estimates": {"c_m": agents["within_trial"].tolist()}, "sampling_sd": None,
+            "covariances": {key: c.tolist() for key, c in agents.items()},
+            "exactness": EXACT_FULL,
+            "settings": {"steady_s": list(config.analysis.steady_s), "filter_hz": 0.0,
+                         "team_output": team, "nagent": n, "law": config.law.kind,
+                         "shares": "fixed" if config.shares.fixed else "sampled"}}
 
 
 def _estimator_covariances(wm, cm, modes, features, ntrial) -> dict:  # noqa: PLR0917
