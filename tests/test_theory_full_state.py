@@ -8,7 +8,7 @@ from conftest import make_config
 from test_laws import TOY
 
 from controllers import laws
-from ipms_mj import runner
+from ipms_mj import cli, runner
 from ipms_mj.config import ConfigError
 from ipms_mj.theory.full_state import full_moments
 from ipms_mj.theory.predict import predict, predict_full
@@ -80,3 +80,10 @@ def test_predict_refuses_a_nonlinear_law_and_a_filter_in_one_line():
         del laws.LAWS[TOY.name]
     with pytest.raises(ConfigError, match=r"^analysis.filter_hz: .* must be 0, got 15"):
         predict(make_config("law.kind=central"), ntrial=10)
+
+
+def test_the_cli_prints_a_full_state_prediction(capsys):
+    sets = [item for arg in (*SHORT, "law.kind=central") for item in ("--set", arg)]
+    assert cli.main(["predict", *sets, "--trials", "50"]) == 0
+    out = capsys.readouterr().out
+    assert "ucm.trial_means.dv" in out and "n/a" in out

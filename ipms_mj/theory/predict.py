@@ -109,8 +109,8 @@ def _modes_apply(config: Config) -> bool:
 def predict_full(config: Config, *, ntrial: int) -> dict:
     """`predict` by the full-state path (`theory.full_state`): every linear law, every task.
 
-    The same keys but ``sampling_sd`` (None: not derived on this path) and
-    the RMSE's gamma-law numbers.
+    The same keys, but ``sampling_sd``'s numbers are None (not derived on
+    this path) and the RMSE's gamma-law numbers are missing.
 
     Raises:
       ConfigError: for a nonlinear law, a filter on, or windows outside the record.
@@ -134,15 +134,26 @@ def predict_full(config: Config, *, ntrial: int) -> dict:
     err = scale * fm.mean.sum(axis=1) - target
     var = scale**2 * fm.sample_cov().sum(axis=(1, 2))
     mean_square = float(np.mean(err**2 + var))
-    return {"n_trials": ntrial,
-            "rmse": {"mean_square": mean_square, "root_mean_square": float(np.sqrt(mean_square))},
-            "pca": {**pcs["pooled"], "trial_means": pcs["trial_means"]}, "ucm": ucm,
-            "estimates": {"c_m": agents["within_trial"].tolist()}, "sampling_sd": None,
+    out = {"n_trials": ntrial,
+           "rmse": {"mean_square": mean_square, "root_mean_square": float(np.sqrt(mean_square))},
+           "pca": {**pcs["pooled"], "trial_means": pcs["trial_means"]}, "ucm": ucm,
+           "estimates": {"c_m": agents["within_trial"].tolist()}}
+    out["sampling_sd"] = _nones({k: out[k] for k in ("rmse", "pca", "ucm", "estimates")})
+    return {**out,
             "covariances": {key: c.tolist() for key, c in agents.items()},
             "exactness": EXACT_FULL,
             "settings": {"steady_s": list(config.analysis.steady_s), "filter_hz": 0.0,
                          "team_output": team, "nagent": n, "law": config.law.kind,
                          "shares": "fixed" if config.shares.fixed else "sampled"}}
+
+
+def _nones(tree):
+    """`tree` with every number None (its shape kept)."""
+    if isinstance(tree, dict):
+        return {key: _nones(value) for key, value in tree.items()}
+    if isinstance(tree, list):
+        return [_nones(value) for value in tree]
+    return None
 
 
 def _estimator_covariances(wm, cm, modes, features, ntrial) -> dict:  # noqa: PLR0917
