@@ -14,8 +14,10 @@ coordinate is a double integrator x'' = (T u), and the cost
     sum_k dt [ sum_j q_j (x_j - x_j*)^2 + qr_j xdot_j^2 + rho (T u)_j^2 ]
 
 decouples them; it is solved as one discrete Riccati equation on the joint
-2N state. The goal y* = J^+ r_t + P N y_t s (P = I - J^+ J) puts the null
-space at the trial's shares. The weights' rule (`Settings`):
+2N state. The goal y* = J^+ r_t + P y_t s (P = I - J^+ J) puts the null
+space where the paper's law puts it for the trial's shares (model.md
+section 5: for the total, finger i at y_t + y_t (s_i - 1/N)). The weights'
+rule (`Settings`):
 
 - task row j: q_j = rho wn_j^4, qr_j = rho (4 zeta_j^2 - 2) wn_j^2 (clipped
   at 0), wn_j, zeta_j of the row's desired response A_d (model.md section 4,
@@ -112,12 +114,12 @@ def gain(params: LawParams, settings: Settings) -> np.ndarray:
 
 
 def goal(params: LawParams, shares: np.ndarray) -> np.ndarray:
-    """(ntrial, N) y* = J^+ r_t + P N y_t s of shares (ntrial, N), N."""
+    """(ntrial, N) y* = J^+ r_t + P y_t s of shares (ntrial, N), N."""
     jac = params.jacobian
     pinv = np.linalg.pinv(jac)
     task = pinv @ params.targets
     null = np.eye(params.nagent) - pinv @ jac
-    return task + (params.nagent * params.target_force_n * shares) @ null.T
+    return task + (params.target_force_n * shares) @ null.T
 
 
 @numba.njit(cache=True)
