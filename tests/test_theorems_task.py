@@ -122,12 +122,15 @@ def test_disagreement_in_null_j_vanishes_at_the_shares(case, graph, tmp_path):
     assert_allclose(final @ law.jacobian.T, law.targets, atol=1e-6)
 
 
-def test_predict_refuses_a_jacobian_without_orthogonal_modes(tmp_path):
+def test_a_jacobian_without_orthogonal_modes_takes_the_full_state_path(tmp_path):
+    """No Laplacian modes: predict's full-state path, which needs unfiltered forces."""
     assignments, _ = _case("random", tmp_path, "trial.duration_s=1", "analysis.steady_s=[0.5, 1.0]",
                            "analysis.transient_s=[0.2, 0.5]")
-    with pytest.raises(ConfigError, match="^task.jacobian: predict covers") as err:
+    with pytest.raises(ConfigError, match="^analysis.filter_hz: predict's full-state") as err:
         predict(make_config(*assignments), ntrial=10)
     assert "\n" not in str(err.value)
+    result = predict(make_config(*assignments, "analysis.filter_hz=0"), ntrial=10)
+    assert "path" in result["exactness"] and result["ucm"]["across_trials"]["dv"] is not None
 
 
 def test_between_person_covariance_sign_follows_how_tightly_the_moment_is_held():
