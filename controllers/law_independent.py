@@ -3,9 +3,11 @@
 Finger i knows its own measured force only: its own Kalman filter (the
 paper's per-finger filter and gains, `controllers.estimation`) and its own
 LQR, the task-level law of the total (`controllers.task_level`) applied to
-its own estimate with its share of the team's target, N s_i y_t:
+its own estimate with its share of the team's target, where the paper's
+law puts finger i for the shares s (model.md section 5, theorem 2; the
+central law's goal too), c_i y_t with c_i = 1 + s_i - 1/N:
 
-    u_i = N s_i offset_k + feedback . [yhat_i, ydothat_i]
+    u_i = c_i offset_k + feedback . [yhat_i, ydothat_i]
 
 (the task law is linear in its target: offset_k = gamma_d y_t + (1/2)
 B_c^T P_c zd_k, zd proportional to y_t). No finger sees another's estimate
@@ -13,7 +15,7 @@ or command, so with fixed shares the fingers' forces are independent: no
 covariation in the UCM's sense, dV = 0 in expectation. The moment and the
 beam are not tracked (this law knows the total's task only).
 
-State of a trial: prior [force N, rate N/s] (2N), then N s_i (N).
+State of a trial: prior [force N, rate N/s] (2N), then c_i (N).
 """
 
 from __future__ import annotations
@@ -63,18 +65,23 @@ def build(params: LawParams, settings: Settings, offer: Offer) -> Built:  # noqa
                             params.gains.ravel(), task.offset])
 
     def initial(shares: np.ndarray) -> np.ndarray:
-        """zhat(0) = 0 and each finger's share of the team's target, N s_i."""
-        return np.hstack([np.zeros((shares.shape[0], 2 * n)), n * shares])
+        """zhat(0) = 0 and each finger's target in units of y_t, c_i = 1 + s_i - 1/N."""
+        return np.hstack([np.zeros((shares.shape[0], 2 * n)), _target_scale(shares)])
 
     return Built(np.ascontiguousarray(const, dtype=float), 3 * n, initial, SIGNALS)
 
 
+def _target_scale(shares: np.ndarray) -> np.ndarray:
+    """Each finger's target over y_t, c = 1 + s - 1/N: (..., N) from shares (..., N)."""
+    return 1.0 + shares - 1.0 / shares.shape[-1]
+
+
 def linear(params: LawParams, settings: Settings) -> Linear:  # noqa: ARG001 (none)
-    """The commands u = f0 yhat + f1 ydothat + N s offset_k, finger by finger (`linear`)."""
-    n, task = params.nagent, params.task
-    eye = np.eye(n)
+    """The commands u = f0 yhat + f1 ydothat + c offset_k, finger by finger (`linear`)."""
+    task = params.task
+    eye = np.eye(params.nagent)
     return kalman_feedback(params, task.feedback[0] * eye, task.feedback[1] * eye,
-                           lambda shares: np.outer(task.offset, n * shares))
+                           lambda shares: np.outer(task.offset, _target_scale(shares)))
 
 
 LAW = Law("independent", Settings, SIGNALS, build, step,

@@ -106,11 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a config assignment for every run (e.g. shares.fixed=[...])")
     parser.add_argument("--json", help="write every number here")
+    parser.add_argument("--laws", default=",".join(LAWS),
+                        help=f"the laws to run, comma-separated (default: {','.join(LAWS)})")
     args = parser.parse_args(argv)
     results: dict = {}
     for condition in CONDITIONS:
         rows = results.setdefault(condition, {})
-        for law in LAWS:
+        for law in args.laws.split(","):
             cfg = configure(law, condition, args.set)
             start = time.perf_counter()
             rows[f"{law}, predicted"] = predicted(cfg, args.trials)
