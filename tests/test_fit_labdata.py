@@ -146,3 +146,20 @@ def test_a_file_of_fewer_fingers_than_agents_says_to_set_the_agents(capsys, file
             "without --fingers a lab file must have 4 (the config's agents, agents.names); "
             "the fit's model has one agent per finger: give the model 3 agents with --set "
             "agents.names=[...]") in err
+
+
+@pytest.mark.parametrize(("command", "extra"), [
+    ("fit", ["--window-steady", "2", "2.9", "--window-step", "0", "1"]),
+    ("fit-trial", ["--trial", "1", "--window", "0", "2"]),
+])
+def test_data_unlike_a_step_response_is_one_line_exit_2(capsys, tmp_path, command, extra):
+    # A first-order rise to 5 N: its step fit starts the model where it cannot be evaluated
+    # (was: scipy's "Residuals are not finite in the initial point", a traceback).
+    t = np.arange(300) / 100.0
+    rise = 5.0 * (1.0 - np.exp(-t / 0.3))[None, :, None]
+    force = rise + np.random.default_rng(1).normal(0.0, 0.1, (6, 300, 4))
+    path = write_lab_csv(tmp_path / "rise.csv", t, force)
+    code, _, err = run(capsys, command, path, "--fingers", ",".join(LAB_FINGERS), *extra)
+    assert code == cli.EXIT_BAD_INPUT
+    assert "the model cannot be evaluated at the starting point" in err.strip().splitlines()[-1]
+    assert "Traceback" not in err

@@ -90,6 +90,12 @@ class Problem:
                                                        strict=True))
         start = np.clip(start, lower, upper)
         ev = Evaluator(self, progress)
+        if not np.isfinite(ev.residuals(start)).all():
+            raise analysis.AnalysisError(
+                "fit: the model cannot be evaluated at the starting point ("
+                + ", ".join(p.key for p in self.params) + " from the data's step fit and the "
+                "base config): the data do not look like the model's step response; check "
+                "--step-time and the target, or start from a --base config nearer the data")
         identify.check_columns(self.params, ev.jacobian(start))
         # Levenberg-Marquardt, or, with bounds (C_m), the trust-region reflective method.
         bounded = bool(np.isfinite(lower).any() or np.isfinite(upper).any())

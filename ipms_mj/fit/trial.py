@@ -133,4 +133,10 @@ def least_squares_fit(model: TrialModel, data: np.ndarray, p0: np.ndarray
         dyn, shares = to_natural(p)
         return (model.mean(model.with_params(*dyn, shares)) - data).ravel()
 
+    if not np.isfinite(residuals(p0)).all():
+        dyn, _ = to_natural(p0)
+        raise analysis.AnalysisError(
+            f"fit-trial: the model cannot be evaluated at the starting point (zeta {dyn[0]:.3g}, "
+            f"omega_n {dyn[1]:.3g} rad/s from the trial's step fit): the trial does not look "
+            "like the model's step response; check --step-time and the target")
     return optimize.least_squares(residuals, p0, method="lm", x_scale="jac")
