@@ -109,8 +109,18 @@ def gain(params: LawParams, settings: Settings) -> np.ndarray:
     b = np.vstack([0.5 * dt * dt * eye, dt * eye])
     cost = dt * scipy.linalg.block_diag(t.T @ np.diag(q) @ t, t.T @ np.diag(qr) @ t)
     effort = dt * settings.effort_weight * t.T @ t
-    p = scipy.linalg.solve_discrete_are(f, b, cost, effort)
-    return np.linalg.solve(effort + b.T @ p @ b, b.T @ p @ f)
+    try:
+        p = scipy.linalg.solve_discrete_are(f, b, cost, effort)
+        k = np.linalg.solve(effort + b.T @ p @ b, b.T @ p @ f)
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise checks.ConfigError(
+            "law.kind: 'central' has no stabilising discrete LQR for this desired response "
+            "(task.zeta, task.omega_n_rad_s or task.desired_form's matrices, "
+            f"task.moment_bandwidth_ratio) at trial.control_rate_hz ({err})") from None
+    if not np.isfinite(k).all():
+        raise checks.ConfigError("law.kind: 'central''s LQR gain is not finite for this desired "
+                                 "response (task.zeta, task.omega_n_rad_s) and control rate")
+    return k
 
 
 def goal(params: LawParams, shares: np.ndarray) -> np.ndarray:

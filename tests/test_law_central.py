@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import make_config
 
-from controllers import estimation, law_central
+from controllers import checks, estimation, law_central
 from ipms_mj import runner
 from ipms_mj.config import law_params, presets, process_cov
 from ipms_mj.runner import Plant
@@ -118,3 +118,12 @@ def test_central_runs_on_both_plants(plant, preset):
 def test_bad_central_settings_name_the_field():
     with pytest.raises(Exception, match="effort_weight"):
         law_central.Settings(effort_weight=0.0)
+
+
+def test_a_desired_response_without_a_stabilising_lqr_is_one_config_error():
+    # zeta 1e-9: the Riccati pencil's eigenvalues sit on the unit circle (was: a LinAlgError
+    # traceback after --out was made).
+    cfg = make_config("trial.duration_s=1", "trial.control_rate_hz=200", "law.kind=central",
+                      "task.desired_form=zeta_wn", "task.zeta=1e-9")
+    with pytest.raises(checks.ConfigError, match=r"^law.kind: 'central' has no stabilising"):
+        runner.run(cfg, ntrial=1, seed=0)
