@@ -23,7 +23,7 @@ rule (`Settings`):
   at 0), wn_j, zeta_j of the row's desired response A_d (model.md section 4,
   `task.moment_bandwidth_ratio` for the moment): the continuous LQR's closed
   loop is then exactly that response, so the team's mean step response is
-  the paper's desired one (to O(dt) in discrete time);
+  the paper's desired one (to O(dt^2) in discrete time, tests/test_law_central.py);
 - null(J) (the regularisation that makes the Riccati equation well posed:
   without it those double integrators are neither penalised nor stable):
   the same rule with the desired damping and wn = 4 / (zeta settle_s), the
