@@ -71,6 +71,21 @@ def test_a_law_defined_in_a_test_file_runs_on_both_plants(law, plant):
     assert force[:, -1].mean() > 0.1  # the commands pushed the fingers towards the target
 
 
+def test_a_law_defined_in_a_test_file_runs_through_batch_into_a_store(tmp_path, capsys):
+    xarray = pytest.importorskip("xarray")
+    laws.register(TOY)
+    try:  # was: a KeyError in the store's CF attributes for the law's own signal
+        assert cli.main(["batch", "--trials", "2", "--out", str(tmp_path / "b"), "--set",
+                         *SHORT, "law.kind=toy", "analysis.steady_s=[0.1,0.2]",
+                         "analysis.transient_s=[0.05,0.1]"]) == 0
+    finally:
+        del laws.LAWS[TOY.name]
+    capsys.readouterr()
+    ds = xarray.open_zarr(tmp_path / "b" / "trials.zarr")
+    assert ds["error"].attrs["long_name"] == "target minus measured force, N"
+    assert ds["error"].dims == ("trial", "time", "finger")
+
+
 NTRIAL = 2000
 """Trials of the null-model test: dV's sampling SD is sqrt(8 / (3 (M - 1))) = 0.037 (below)."""
 

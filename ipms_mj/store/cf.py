@@ -51,12 +51,18 @@ def _task_units(config: Config) -> str:
 def attrs(name: str, config: Config) -> dict[str, str]:
     """``units`` (where numeric) and ``long_name`` of the array `name` of a run of `config`.
 
+    A signal of the configured law that this module does not describe gets the
+    law's own description (`controllers.protocol.Signal.doc`) as its long name.
+
     Raises:
-      KeyError: for an array this module does not describe (a new signal must be added).
+      KeyError: for an array neither this module nor the law describes.
     """
     if name == "task":
         return {"units": _task_units(config),
                 "long_name": f"task variables J y of the force (J: {config.task.jacobian})"}
+    if name not in _ATTRS:
+        docs = {signal.name: signal.doc for signal in config.law.law.signals}
+        return {"long_name": docs[name]}
     units, long_name = _ATTRS[name]
     return {"long_name": long_name} if units is None else {"units": units,
                                                            "long_name": long_name}

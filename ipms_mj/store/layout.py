@@ -49,7 +49,12 @@ def plant_signals(config: Config, plant: Plant) -> dict[str, SignalSpec]:
     """Every per-trial time series `plant` returns for `config`, by name (as declared)."""
     specs = {}
     for name, tail in signal_shapes(config, plant).items():
-        third = () if not tail else (OWN_AXIS.get(name, "finger"),)
+        if not tail:
+            third = ()
+        elif name in OWN_AXIS or tail != (config.nagent,):  # a law's signal of its own width
+            third = (OWN_AXIS.get(name, f"{name}_component"),)
+        else:
+            third = ("finger",)
         specs[name] = SignalSpec(name=name, dims=("trial", "time", *third), tail=tail)
     return specs
 
