@@ -428,3 +428,10 @@ def test_recording_read_back_as_docs_recording_md_shows(short_run, monkeypatch):
     # Time: nanoseconds in the file, round(t * 1e9); the values: float64 as logged.
     np.testing.assert_allclose(names["t"], trials.t, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(names["average"], trials.force[0].mean(axis=1))
+
+
+def test_a_run_directory_of_trials_npz_reads_as_its_file(capsys, tmp_path, batch_dir):
+    # batch --format npz: analyze, fit and fit-trial said "is a directory" (fit's help
+    # promises "a batch directory ... as for 'analyze'").
+    assert (analyze_json(capsys, tmp_path, batch_dir)[0]
+            == analyze_json(capsys, tmp_path, batch_dir / "trials.npz")[0])

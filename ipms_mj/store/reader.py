@@ -125,6 +125,8 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     """
     found = _zarr_path(Path(path))
     if found is None:
+        if Path(path).is_dir() and (Path(path) / NPZ_NAME).is_file():  # batch --format npz
+            path = Path(path) / NPZ_NAME
         return analysis.load_forces(path, signal=signal, fingers=fingers, nagent=nagent,
                                     time_column=time_column, trial_column=trial_column)
     check_no_columns(found, time_column=time_column, trial_column=trial_column)
