@@ -252,6 +252,17 @@ def _xfail(line: ShellLine) -> tuple[str, bool] | None:
                  if line.page == page and part in line.text), None)
 
 
+def test_command_lines_stand_in_sh_blocks_only():
+    # A bare or other fence with ipms-mj lines is neither run nor marked (docs/scaling.md had two).
+    fence = re.compile(r"^```(?P<info>[^\n]*)\n(?P<body>.*?)^```", re.M | re.S)
+    for page in PAGES:
+        for block in fence.finditer((ROOT / page).read_text()):
+            if block.group("info").strip() != "sh":
+                commands = [line for line in block.group("body").splitlines()
+                            if line.startswith(PREFIXES)]
+                assert not commands, f"{page}: {commands[0]!r} outside an sh block"
+
+
 def test_shell_blocks_are_runnable_or_illustrative():
     assert len(_RUN) >= 20 and sum(line.page == "README.md" for line in _RUN) >= 6
     for line in _RUN:
