@@ -38,14 +38,9 @@ PAGE_BYTES = 12 * 1024
 # through cli.main and shortened (_shortened). A block that cannot run cheaply
 # (a viewer, a second machine, setup.sh) has, on the line right before its fence,
 #     <!-- illustrative: why -->
-# and is only parsed (test_every_documented_command_parses). A line that fails
-# until a fix lands elsewhere is in _XFAIL (page, a part of its text): strict,
-# so that the fix shows as XPASS and its entry is removed; one whose failure
-# costs seconds of work is not run (run=False) until its entry is removed.
+# and is only parsed (test_every_documented_command_parses).
 _BLOCK = re.compile(r"^(?:<!-- illustrative: (?P<why>.*?) -->\n)?```sh\n(?P<body>.*?)^```",
                     re.M | re.S)
-_XFAIL = {  # (page, part of the line): (why, run)
-}
 SHORT = ["--set", "trial.duration_s=1", "trial.control_rate_hz=200",
          "analysis.steady_s=[0.5,1]", "analysis.transient_s=[0.2,0.5]"]
 """1 s at 200 Hz, windows inside it: what every simulating command gets appended."""
@@ -246,12 +241,6 @@ _INPUTS = {"docs/lab-data.md": _lab_data_inputs, "docs/fit.md": _fit_inputs}
 _RUN = [line for page in PAGES for line in _shell_lines(page) if line.illustrative is None]
 
 
-def _xfail(line: ShellLine) -> tuple[str, bool] | None:
-    """(why, run) of a line expected to fail, or None."""
-    return next((entry for (page, part), entry in _XFAIL.items()
-                 if line.page == page and part in line.text), None)
-
-
 def test_command_lines_stand_in_sh_blocks_only():
     # A bare or other fence with ipms-mj lines is neither run nor marked (docs/scaling.md had two).
     fence = re.compile(r"^```(?P<info>[^\n]*)\n(?P<body>.*?)^```", re.M | re.S)
@@ -271,8 +260,6 @@ def test_shell_blocks_are_runnable_or_illustrative():
     for page in PAGES:
         for line in _shell_lines(page):
             assert line.illustrative != "", f"{page}:{line.lineno}: illustrative needs a reason"
-    for (page, part) in _XFAIL:
-        assert any(line.page == page and part in line.text for line in _RUN), (page, part)
 
 
 @pytest.fixture(scope="module")
@@ -290,16 +277,14 @@ def page_dirs(tmp_path_factory):
     return page_dir
 
 
-@pytest.mark.parametrize("line", [
-    pytest.param(line, id=f"{line.page}:{line.lineno}",
-                 marks=[pytest.mark.xfail(strict=True, reason=xf[0], run=xf[1])]
-                 if (xf := _xfail(line)) else []) for line in _RUN])
+@pytest.mark.parametrize("line", [pytest.param(line, id=f"{line.page}:{line.lineno}")
+                                  for line in _RUN])
 def test_shell_line_runs(line, page_dirs, monkeypatch):
     directory, done = page_dirs(line.page)
     monkeypatch.chdir(directory)
     earlier = [e for e in _RUN if e.page == line.page and e.lineno < line.lineno]
     for before in earlier:  # what this line reads (already run, unless selected alone)
-        if before.lineno not in done and _xfail(before) is None:
+        if before.lineno not in done:
             argv, stdout_to = _argv(before.text)
             assert _ipms(_shortened(argv), stdout_to) == 0, f"{before.page}:{before.lineno}"
             done.add(before.lineno)
