@@ -188,3 +188,18 @@ def test_missing_file_and_unknown_extension_error(tmp_path):
     p = tmp_path / "x.txt"
     p.write_text("trial,time,a\n")
     _raises(p, r"x.txt: unknown extension '.txt', expected .npz, .mat, .csv")
+
+
+def test_a_plain_npz_is_checked_like_a_lab_file(tmp_path):
+    # A lab's NPZ with the four fingers and their sum (was: analysed as five fingers).
+    t, force = _batch()
+    with_sum = np.concatenate([force, force.sum(axis=2, keepdims=True)], axis=2)
+    p = tmp_path / "lab.npz"
+    np.savez(p, t=t, force=with_sum)
+    with pytest.raises(AnalysisError, match=r"lab.npz: 5 fingers in 'force'.*must have 4"):
+        load_forces(p, nagent=4)
+    with pytest.raises(AnalysisError, match=r"lab.npz \[force\]: column 'f4' is \(nearly\)"):
+        load_forces(p, fingers=["f0", "f1", "f2", "f3", "f4"])
+    assert load_forces(p, fingers=["f0", "f1", "f2", "f3"]).force.shape == force.shape
+    # A run's trials.npz holds its own agents, noise-free ones too: not checked (its constant
+    # `measured` reads in test_trials_npz_reads_metadata_and_chosen_signal).

@@ -142,8 +142,12 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
             path, signal=signal, fingers=fingers, nagent=nagent, time_column=time_column,
             trial_column=trial_column))
     elif suffix == ".npz":
-        data = select_fingers(_from_arrays(path, signal, _read_npz(path, signal)), fingers,
-                              path=path)
+        data = _from_arrays(path, signal, _read_npz(path, signal))
+        run_file = _is_run_file(path)
+        if fingers is None and not run_file:
+            check_count(path, data.agent_names, nagent, what=f"fingers in {signal!r}",
+                        layout=_layout_note(data.force.shape, nagent))
+        data = select_fingers(data, fingers, path=path)
     elif suffix == ".mat":
         data = _from_arrays(path, signal, _read_mat(path, signal))
         if fingers is None:
@@ -153,9 +157,19 @@ def load_forces(path: str | os.PathLike[str], *, signal: str = "force",
     else:
         raise AnalysisError(f"{path}: unknown extension {path.suffix!r}, expected "
                             f"{', '.join(SUFFIXES)}")
-    if suffix in LAB_SUFFIXES:
+    if suffix in LAB_SUFFIXES or (suffix == ".npz" and not run_file):
         check_independent(data.force, data.agent_names, source=data.source)
     return data
+
+
+def _is_run_file(path: Path) -> bool:
+    """Whether the NPZ at `path` is a run's ``trials.npz`` (it holds `Trials.save`'s arrays).
+
+    A run holds its own agents (any count, noise-free ones included); any other
+    NPZ is a lab's file, checked like a CSV or .mat.
+    """
+    with np.load(path, allow_pickle=False) as npz:
+        return {"shares", "desired", "failed"} <= set(npz.files)
 
 
 def check_no_columns(path: Path, *, time_column: str | None, trial_column: str | None) -> None:
