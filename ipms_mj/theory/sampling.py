@@ -129,7 +129,8 @@ def pca_sd(variances: np.ndarray, components: np.ndarray, omega: np.ndarray) -> 
         gap = variances[:, None] - variances[None, :]  # [i, j]
         inv = np.where(np.eye(n, dtype=bool), 0.0, 1.0 / gap)
     total = variances.sum()
-    dpct = 100.0 * (dlam / total - variances[:, None] * dlam.sum(axis=0) / total**2)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow: an inf SD, undefined
+        dpct = 100.0 * (dlam / total - variances[:, None] * dlam.sum(axis=0) / total**2)
     sums = v.sum(axis=0)  # 1 . v_i
     cos = np.abs(sums) / np.sqrt(n)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -154,7 +155,8 @@ def delta_sd_vector(fn: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
         bump[idx] = step
         cols.append((fn(x + bump) - fn(x - bump)) / (2 * step))
     jac = np.array(cols).T
-    return np.sqrt(np.maximum(np.einsum("mi,ij,mj->m", jac, cov, jac), 0.0))
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow: an inf (or NaN) SD
+        return np.sqrt(np.maximum(np.einsum("mi,ij,mj->m", jac, cov, jac), 0.0))
 
 
 def _sym(c: np.ndarray) -> np.ndarray:
