@@ -49,6 +49,14 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+
+def _window_arg(parser: argparse.ArgumentParser | argparse._ArgumentGroup, flag: str,
+                default: tuple[float, float], what: str) -> None:
+    """Add a window option ``flag A B`` (s) with its default in the help."""
+    parser.add_argument(flag, type=nonnegative_float, nargs=2, metavar=("A", "B"),
+                        default=default,
+                        help=f"{what}, s (default: {default[0]:g} {default[1]:g})")
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -163,13 +171,8 @@ def analyze_parser(sub: argparse._SubParsersAction) -> None:
                      default=defaults.TEAM_OUTPUT,
                      help="the RMSE's team output: average (vs y_t) or sum (vs N y_t) "
                           "(default: %(default)s)")
-    steady, transient = defaults.STEADY_S, defaults.TRANSIENT_S
-    ana.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                     default=steady, help="steady-state window, s "
-                                          f"(default: {steady[0]:g} {steady[1]:g})")
-    ana.add_argument("--window-transient", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                     default=transient, help="transient window (for R), s "
-                                             f"(default: {transient[0]:g} {transient[1]:g})")
+    _window_arg(ana, "--window-steady", defaults.STEADY_S, "steady-state window")
+    _window_arg(ana, "--window-transient", defaults.TRANSIENT_S, "transient window (for R)")
     flt = ana.add_mutually_exclusive_group()
     flt.add_argument("--filter-hz", type=positive_float, metavar="F",
                      default=defaults.FILTER_HZ,
@@ -360,13 +363,10 @@ def fit_parsers(sub: argparse._SubParsersAction) -> None:
     study.add_argument("--params", metavar="KEY,KEY,...",
                        help="config keys to fit, from " + ", ".join(defaults.FIT_PARAMS)
                             + " (default: the first five)")
-    steady, step = defaults.STEADY_S, defaults.STEP_WINDOW_S
-    study.add_argument("--window-steady", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                       default=steady, help="steady-state window of the covariances, s "
-                                            f"(default: {steady[0]:g} {steady[1]:g})")
-    study.add_argument("--window-step", type=nonnegative_float, nargs=2, metavar=("A", "B"),
-                       default=step, help="window of the mean step response, s "
-                                          f"(default: {step[0]:g} {step[1]:g})")
+    _window_arg(study, "--window-steady", defaults.STEADY_S,
+                "steady-state window of the covariances")
+    _window_arg(study, "--window-step", defaults.STEP_WINDOW_S,
+                "window of the mean step response")
     _fit_filter_args(study)
     study.add_argument("--bootstrap", type=nonnegative_int, default=0, metavar="N",
                        help="also refit N >= 2 studies simulated at the fit (parametric "
